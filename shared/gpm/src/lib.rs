@@ -1,0 +1,1 @@
+//! Stage 3: generic GPM solver (placeholder, being written).
