@@ -1,0 +1,348 @@
+//! Reading and validating mission files: every problem is reported with the path of the
+//! field it concerns (`targets[2].state.speed_mps: 320 is outside [180, 300]`), never a panic.
+
+use crate::aircraft::{Aircraft, aircraft_problems};
+use crate::mission::{DEFAULT_AIRCRAFT, Mission, Obstacle, State};
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::path::Path;
+
+pub const MAX_FILE_BYTES: u64 = 4 << 20;
+pub const MAX_UAVS: usize = 64;
+pub const MAX_TARGETS: usize = 512;
+pub const MAX_OBSTACLES: usize = 256;
+
+/// One problem found in an input, with the path of the field it concerns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub path: String,
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.path.is_empty() {
+            write!(f, "{}", self.message)
+        } else {
+            write!(f, "{}: {}", self.path, self.message)
+        }
+    }
+}
+
+/// Why an input was refused: all the problems found, in file order.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct InputError {
+    pub source_name: String,
+    pub problems: Vec<Problem>,
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.problems.len();
+        write!(
+            f,
+            "{}: {} problem{}",
+            self.source_name,
+            n,
+            if n == 1 { "" } else { "s" }
+        )?;
+        for p in &self.problems {
+            write!(f, "\n  {p}")?;
+        }
+        Ok(())
+    }
+}
+
+impl InputError {
+    pub fn single(source_name: &str, path: &str, message: impl Into<String>) -> Self {
+        InputError {
+            source_name: source_name.to_string(),
+            problems: vec![Problem {
+                path: path.to_string(),
+                message: message.into(),
+            }],
+        }
+    }
+}
+
+/// Reads a JSON file of at most [`MAX_FILE_BYTES`] into `T`, naming the field of any type error.
+pub fn read_json_file<T: DeserializeOwned>(path: &Path) -> Result<T, InputError> {
+    let name = path.display().to_string();
+    let meta = std::fs::metadata(path)
+        .map_err(|e| InputError::single(&name, "", format!("cannot read: {e}")))?;
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(InputError::single(
+            &name,
+            "",
+            format!(
+                "file is {} bytes, more than the limit of {} (4 MiB)",
+                meta.len(),
+                MAX_FILE_BYTES
+            ),
+        ));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::single(&name, "", format!("cannot read: {e}")))?;
+    parse_json(&name, &text)
+}
+
+/// Parses JSON text into `T`; an error names the field path and the problem.
+pub fn parse_json<T: DeserializeOwned>(source_name: &str, text: &str) -> Result<T, InputError> {
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(InputError::single(
+            source_name,
+            "",
+            format!(
+                "input is {} bytes, more than the limit of {MAX_FILE_BYTES} (4 MiB)",
+                text.len()
+            ),
+        ));
+    }
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let path = if path == "." { String::new() } else { path };
+        InputError::single(source_name, &path, inner.to_string())
+    })
+}
+
+/// Reads and validates a mission file.
+pub fn load_mission(path: &Path) -> Result<Mission, InputError> {
+    let mission: Mission = read_json_file(path)?;
+    validate_mission(&path.display().to_string(), &mission)?;
+    Ok(mission)
+}
+
+/// Parses and validates mission JSON text.
+pub fn parse_mission(source_name: &str, text: &str) -> Result<Mission, InputError> {
+    let mission: Mission = parse_json(source_name, text)?;
+    validate_mission(source_name, &mission)?;
+    Ok(mission)
+}
+
+struct Collector {
+    problems: Vec<Problem>,
+}
+
+impl Collector {
+    fn push(&mut self, path: impl Into<String>, message: impl Into<String>) {
+        self.problems.push(Problem {
+            path: path.into(),
+            message: message.into(),
+        });
+    }
+
+    fn finite(&mut self, path: &str, v: f64) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.push(path, format!("{v} is not a finite number"));
+            false
+        }
+    }
+
+    fn within(&mut self, path: &str, v: f64, lo: f64, hi: f64) {
+        if self.finite(path, v) && !(lo..=hi).contains(&v) {
+            self.push(
+                path,
+                format!(
+                    "{} is outside [{}, {}]",
+                    fmt_num(v),
+                    fmt_num(lo),
+                    fmt_num(hi)
+                ),
+            );
+        }
+    }
+}
+
+fn fmt_num(v: f64) -> String {
+    let r = (v * 1e6).round() / 1e6;
+    format!("{r}")
+}
+
+/// Checks a state against an aircraft's bounds and the obstacles.
+fn check_state(c: &mut Collector, path: &str, s: &State, a: &Aircraft, obstacles: &[Obstacle]) {
+    c.within(&format!("{path}.x_m"), s.x_m, -1e7, 1e7);
+    c.within(&format!("{path}.y_m"), s.y_m, -1e7, 1e7);
+    c.within(&format!("{path}.h_m"), s.h_m, a.h_min_m, a.h_max_m);
+    c.within(
+        &format!("{path}.speed_mps"),
+        s.speed_mps,
+        a.speed_min_mps,
+        a.speed_max_mps,
+    );
+    c.finite(&format!("{path}.course_deg"), s.course_deg);
+    let pmax = a.pitch_max_rad.to_degrees();
+    c.within(&format!("{path}.pitch_deg"), s.pitch_deg, -pmax, pmax);
+    let rmax = a.roll_max_rad.to_degrees();
+    c.within(&format!("{path}.roll_deg"), s.roll_deg, -rmax, rmax);
+    let p = [s.x_m, s.y_m, s.h_m];
+    if p.iter().all(|v| v.is_finite()) {
+        for (k, o) in obstacles.iter().enumerate() {
+            let cl = o.clearance(p);
+            if cl < 0.0 {
+                c.push(
+                    path,
+                    format!(
+                        "lies inside obstacles[{k}] ({:.1} m from its centre, radius {} m)",
+                        cl + o.radius_m,
+                        fmt_num(o.radius_m)
+                    ),
+                );
+            }
+        }
+    }
+}
+
+/// Validates a parsed mission: bounds, finiteness, ids, references, sizes, keep-outs.
+pub fn validate_mission(source_name: &str, m: &Mission) -> Result<(), InputError> {
+    let mut c = Collector {
+        problems: Vec::new(),
+    };
+    if m.name.trim().is_empty() {
+        c.push("name", "must not be empty");
+    }
+    c.within("lambda", m.lambda, 0.0, 1.0);
+    if m.uavs.is_empty() {
+        c.push("uavs", "the fleet is empty: at least one UAV is needed");
+    }
+    if m.uavs.len() > MAX_UAVS {
+        c.push(
+            "uavs",
+            format!("{} UAVs, more than the limit of {MAX_UAVS}", m.uavs.len()),
+        );
+    }
+    if m.targets.len() > MAX_TARGETS {
+        c.push(
+            "targets",
+            format!(
+                "{} targets, more than the limit of {MAX_TARGETS}",
+                m.targets.len()
+            ),
+        );
+    }
+    if m.obstacles.len() > MAX_OBSTACLES {
+        c.push(
+            "obstacles",
+            format!(
+                "{} obstacles, more than the limit of {MAX_OBSTACLES}",
+                m.obstacles.len()
+            ),
+        );
+    }
+    for (name, o) in &m.aircraft {
+        for (field, v) in o.fields() {
+            c.finite(&format!("aircraft.{name}.{field}"), v);
+        }
+        for (field, msg) in aircraft_problems(&m.aircraft_type(name)) {
+            c.push(format!("aircraft.{name}.{field}"), msg);
+        }
+    }
+    for (k, o) in m.obstacles.iter().enumerate() {
+        c.within(&format!("obstacles[{k}].x_m"), o.x_m, -1e7, 1e7);
+        c.within(&format!("obstacles[{k}].y_m"), o.y_m, -1e7, 1e7);
+        c.within(&format!("obstacles[{k}].z_m"), o.z_m, -1e5, 1e5);
+        if c.finite(&format!("obstacles[{k}].radius_m"), o.radius_m) && o.radius_m <= 0.0 {
+            c.push(
+                format!("obstacles[{k}].radius_m"),
+                format!("{} must be positive", fmt_num(o.radius_m)),
+            );
+        }
+    }
+    // Only well-formed obstacles take part in the keep-out checks of the states.
+    let obstacles: Vec<Obstacle> = m
+        .obstacles
+        .iter()
+        .copied()
+        .filter(|o| {
+            [o.x_m, o.y_m, o.z_m, o.radius_m]
+                .iter()
+                .all(|v| v.is_finite())
+                && o.radius_m > 0.0
+        })
+        .collect();
+    let mut seen = std::collections::BTreeMap::new();
+    for (i, u) in m.uavs.iter().enumerate() {
+        if let Some(first) = seen.insert(u.id, i) {
+            c.push(
+                format!("uavs[{i}].id"),
+                format!("{} is used already by uavs[{first}]", u.id),
+            );
+        }
+        if u.aircraft != DEFAULT_AIRCRAFT && !m.aircraft.contains_key(&u.aircraft) {
+            c.push(
+                format!("uavs[{i}].aircraft"),
+                format!(
+                    "\"{}\" is not a type defined in `aircraft` (defined: {})",
+                    u.aircraft,
+                    defined_types(m)
+                ),
+            );
+            continue;
+        }
+        let a = m.aircraft_type(&u.aircraft);
+        check_state(
+            &mut c,
+            &format!("uavs[{i}].entry"),
+            &u.entry,
+            &a,
+            &obstacles,
+        );
+        check_state(&mut c, &format!("uavs[{i}].exit"), &u.exit, &a, &obstacles);
+    }
+    // A target must be within the bounds of at least one type the fleet flies: check it
+    // against the loosest envelope of the fleet.
+    let envelope = fleet_envelope(m);
+    let mut seen = std::collections::BTreeMap::new();
+    for (j, t) in m.targets.iter().enumerate() {
+        if let Some(first) = seen.insert(t.id, j) {
+            c.push(
+                format!("targets[{j}].id"),
+                format!("{} is used already by targets[{first}]", t.id),
+            );
+        }
+        check_state(
+            &mut c,
+            &format!("targets[{j}].state"),
+            &t.state,
+            &envelope,
+            &obstacles,
+        );
+    }
+    if c.problems.is_empty() {
+        Ok(())
+    } else {
+        Err(InputError {
+            source_name: source_name.to_string(),
+            problems: c.problems,
+        })
+    }
+}
+
+fn defined_types(m: &Mission) -> String {
+    let mut names: Vec<&str> = m.aircraft.keys().map(String::as_str).collect();
+    if !names.contains(&DEFAULT_AIRCRAFT) {
+        names.insert(0, DEFAULT_AIRCRAFT);
+    }
+    names.join(", ")
+}
+
+fn fleet_envelope(m: &Mission) -> Aircraft {
+    let mut types = m.fleet_types();
+    if types.is_empty() {
+        types.push(DEFAULT_AIRCRAFT.to_string());
+    }
+    let mut e = m.aircraft_type(&types[0]);
+    for t in &types[1..] {
+        let a = m.aircraft_type(t);
+        e.h_min_m = e.h_min_m.min(a.h_min_m);
+        e.h_max_m = e.h_max_m.max(a.h_max_m);
+        e.speed_min_mps = e.speed_min_mps.min(a.speed_min_mps);
+        e.speed_max_mps = e.speed_max_mps.max(a.speed_max_mps);
+        e.pitch_max_rad = e.pitch_max_rad.max(a.pitch_max_rad);
+        e.roll_max_rad = e.roll_max_rad.max(a.roll_max_rad);
+    }
+    e
+}
