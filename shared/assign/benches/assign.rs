@@ -1,0 +1,2 @@
+//! Stage 2 benchmark (placeholder while the solvers are written).
+fn main() {}
