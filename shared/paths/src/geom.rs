@@ -1,0 +1,110 @@
+//! Plane geometry in the compass convention of SPEC.md: course ψ = 0 points to +y and grows
+//! clockwise, so the unit heading is (sin ψ, cos ψ) and a right turn makes ψ grow.
+
+use std::f64::consts::TAU;
+
+/// A horizontal pose: position (m) and compass course (rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub course: f64,
+}
+
+impl Pose2 {
+    pub fn new(x: f64, y: f64, course: f64) -> Self {
+        Pose2 { x, y, course }
+    }
+
+    pub fn heading(&self) -> [f64; 2] {
+        heading(self.course)
+    }
+
+    pub fn point(&self) -> [f64; 2] {
+        [self.x, self.y]
+    }
+}
+
+/// Unit vector of a compass course.
+#[inline]
+pub fn heading(course: f64) -> [f64; 2] {
+    let (s, c) = course.sin_cos();
+    [s, c]
+}
+
+/// Compass course of a direction vector.
+#[inline]
+pub fn course_of(d: [f64; 2]) -> f64 {
+    d[0].atan2(d[1])
+}
+
+/// Angle wrapped to [0, 2π).
+#[inline]
+pub fn wrap_tau(a: f64) -> f64 {
+    let r = a.rem_euclid(TAU);
+    if r >= TAU { 0.0 } else { r }
+}
+
+/// Angle wrapped to (−π, π].
+#[inline]
+pub fn wrap_pi(a: f64) -> f64 {
+    let r = wrap_tau(a);
+    if r > std::f64::consts::PI { r - TAU } else { r }
+}
+
+#[inline]
+pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Turn direction: `Left` makes the course decrease (counter-clockwise seen from above).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Turn {
+    Left,
+    Right,
+}
+
+impl Turn {
+    /// +1 for right (ψ grows), −1 for left.
+    #[inline]
+    pub fn sign(self) -> f64 {
+        match self {
+            Turn::Left => -1.0,
+            Turn::Right => 1.0,
+        }
+    }
+
+    pub fn letter(self) -> char {
+        match self {
+            Turn::Left => 'L',
+            Turn::Right => 'R',
+        }
+    }
+
+    /// Centre of the turning circle of radius `r` tangent to `pose`.
+    #[inline]
+    pub fn centre(self, pose: &Pose2, r: f64) -> [f64; 2] {
+        let (s, c) = pose.course.sin_cos();
+        let k = self.sign() * r;
+        [pose.x + k * c, pose.y - k * s]
+    }
+}
+
+/// The pose reached after flying arc length `s` on a turn of radius `r` (or straight when
+/// `turn` is `None`) from `pose`.
+#[inline]
+pub fn advance(pose: &Pose2, turn: Option<Turn>, r: f64, s: f64) -> Pose2 {
+    match turn {
+        None => {
+            let (sn, cs) = pose.course.sin_cos();
+            Pose2::new(pose.x + s * sn, pose.y + s * cs, pose.course)
+        }
+        Some(t) => {
+            let sg = t.sign();
+            let c = t.centre(pose, r);
+            let psi = pose.course + sg * s / r;
+            let (sn, cs) = psi.sin_cos();
+            Pose2::new(c[0] - sg * r * cs, c[1] + sg * r * sn, psi)
+        }
+    }
+}
