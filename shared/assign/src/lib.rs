@@ -9,3 +9,7 @@ pub mod problem;
 
 pub use exact::{ExactError, ExactOptions, ExactSolution, solve_exact};
 pub use problem::{Assignment, AssignmentError, Evaluation, Problem, ProblemError, UavCosts};
+pub mod heuristic;
+pub use heuristic::{HeuristicOptions, HeuristicResult, StopReason, solve_heuristic};
+pub mod solve;
+pub use solve::{Method, Solution, SolveError, SolveOptions, solve};
