@@ -13,3 +13,8 @@ pub mod heuristic;
 pub use heuristic::{HeuristicOptions, HeuristicResult, StopReason, solve_heuristic};
 pub mod solve;
 pub use solve::{Method, Solution, SolveError, SolveOptions, solve};
+pub mod problem_file;
+pub use problem_file::{
+    ProblemFile, ProblemFileError, RouteOutput, SolutionOutput, parse_problem, solution_output,
+    solve_problem_json,
+};
