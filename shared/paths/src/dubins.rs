@@ -17,7 +17,14 @@ pub enum Word {
     Lrl,
 }
 
-pub const ALL_WORDS: [Word; 6] = [Word::Lsl, Word::Lsr, Word::Rsl, Word::Rsr, Word::Rlr, Word::Lrl];
+pub const ALL_WORDS: [Word; 6] = [
+    Word::Lsl,
+    Word::Lsr,
+    Word::Rsl,
+    Word::Rsr,
+    Word::Rlr,
+    Word::Lrl,
+];
 
 impl Word {
     /// The three segments: `Some(turn)` for an arc, `None` for the straight middle.
@@ -118,12 +125,30 @@ impl Normalised {
         let beta = m2pi(FRAC_PI_2 - to.course - phi);
         let (sa, ca) = alpha.sin_cos();
         let (sb, cb) = beta.sin_cos();
-        Normalised { d, alpha, beta, sa, ca, sb, cb, cab: (alpha - beta).cos() }
+        Normalised {
+            d,
+            alpha,
+            beta,
+            sa,
+            ca,
+            sb,
+            cb,
+            cab: (alpha - beta).cos(),
+        }
     }
 
     /// Normalised segment lengths (t, p, q) of `word`, or `None` where it does not exist.
     fn word(&self, word: Word) -> Option<[f64; 3]> {
-        let Normalised { d, alpha: a, beta: b, sa, ca, sb, cb, cab } = *self;
+        let Normalised {
+            d,
+            alpha: a,
+            beta: b,
+            sa,
+            ca,
+            sb,
+            cb,
+            cab,
+        } = *self;
         match word {
             Word::Lsl => {
                 let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb);
@@ -222,5 +247,10 @@ pub fn shortest(from: &Pose2, to: &Pose2, r: f64) -> DubinsPath {
     }
     // LSL and RSR exist for every pair of poses, so `best` is always set.
     let (_, word, l) = best.expect("LSL always exists");
-    DubinsPath { start: *from, radius: r, word, lengths: [l[0] * r, l[1] * r, l[2] * r] }
+    DubinsPath {
+        start: *from,
+        radius: r,
+        word,
+        lengths: [l[0] * r, l[1] * r, l[2] * r],
+    }
 }

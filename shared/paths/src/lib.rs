@@ -2,5 +2,15 @@
 //! a vertical profile with bounded flight-path angle, an obstacle-avoiding B-spline middle
 //! segment solved as convex SOCPs with Clarabel, and the mission's edge-cost graph.
 
+pub mod bspline;
+pub mod cbc;
 pub mod dubins;
 pub mod geom;
+pub mod horizontal;
+pub mod path3d;
+pub mod socp_spline;
+pub mod vertical;
+
+pub use cbc::{NoPath, PlannedPath, plan};
+pub mod graph;
+pub use graph::{Edge, EdgeRecord, EdgeSpec, Node, edge_specs, mission_graph};

@@ -1,0 +1,348 @@
+//! The obstacle-avoiding B-spline middle segment of a CBC path (the article's (14)–(15)):
+//! control points that minimise length subject to clearance and curvature ≤ 1/R_h, solved
+//! as a sequence of convex SOCPs with Clarabel. Each SOCP is a convex restriction of the
+//! true problem around the current curve (clearance by tangent half-planes, speed by the
+//! current tangent), so once a curve is feasible every later one stays feasible and the
+//! length decreases. docs/paths.md derives the curvature bound.
+
+use crate::bspline::Spline2;
+use crate::geom::{Pose2, dist};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// A keep-out disc in the horizontal plane (already inflated by the margin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disc {
+    pub centre: [f64; 2],
+    pub radius: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SplineSettings {
+    /// Samples per span at which length, clearance and curvature are imposed.
+    pub samples_per_span: usize,
+    /// Span length aimed for (m); the span count is clamped to [4, 24].
+    pub span_length_m: f64,
+    /// The curvature bound imposed is 1/(R_h · factor), a margin for between samples.
+    pub radius_factor: f64,
+    pub max_iterations: usize,
+    /// Relative change of length below which the iteration stops.
+    pub length_tolerance: f64,
+}
+
+impl Default for SplineSettings {
+    fn default() -> Self {
+        SplineSettings {
+            samples_per_span: 4,
+            span_length_m: 2500.0,
+            radius_factor: 1.03,
+            max_iterations: 12,
+            length_tolerance: 1e-4,
+        }
+    }
+}
+
+/// An affine expression of the decision variables with 2D coefficients.
+#[derive(Clone, Default)]
+struct Affine2 {
+    c: [f64; 2],
+    terms: Vec<(usize, [f64; 2])>,
+}
+
+impl Affine2 {
+    fn dot(&self, w: [f64; 2]) -> (f64, Vec<(usize, f64)>) {
+        (
+            self.c[0] * w[0] + self.c[1] * w[1],
+            self.terms
+                .iter()
+                .map(|(j, v)| (*j, v[0] * w[0] + v[1] * w[1]))
+                .collect(),
+        )
+    }
+
+    fn value(&self, z: &[f64]) -> [f64; 2] {
+        let mut p = self.c;
+        for (j, v) in &self.terms {
+            p[0] += v[0] * z[*j];
+            p[1] += v[1] * z[*j];
+        }
+        p
+    }
+
+    fn minus(&self, other: &Affine2) -> Affine2 {
+        let mut terms = self.terms.clone();
+        terms.extend(other.terms.iter().map(|(j, v)| (*j, [-v[0], -v[1]])));
+        Affine2 {
+            c: [self.c[0] - other.c[0], self.c[1] - other.c[1]],
+            terms,
+        }
+    }
+}
+
+/// The rows of `A z + s = b, s ∈ K` in triplet form.
+#[derive(Default)]
+struct Rows {
+    i: Vec<usize>,
+    j: Vec<usize>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Rows {
+    /// Adds the row `s = b − a·z` (so `a·z ≤ b` in a non-negative block).
+    fn push(&mut self, b: f64, a: &[(usize, f64)]) {
+        let r = self.b.len();
+        for &(j, v) in a {
+            if v != 0.0 {
+                self.i.push(r);
+                self.j.push(j);
+                self.v.push(v);
+            }
+        }
+        self.b.push(b);
+    }
+
+    /// Adds `s = e(z)` for an affine expression: rows with A = −coefficients, b = constant.
+    fn push_expr(&mut self, c: f64, terms: &[(usize, f64)]) {
+        let neg: Vec<(usize, f64)> = terms.iter().map(|(j, v)| (*j, -v)).collect();
+        self.push(c, &neg);
+    }
+}
+
+/// Plans the middle segment from `p1` to `p2` (courses fixed by the end arcs) around `discs`
+/// with curvature ≤ 1/`r_h`. `None` when no clear, curvature-bounded spline was found.
+pub fn avoid(
+    p1: &Pose2,
+    p2: &Pose2,
+    discs: &[Disc],
+    r_h: f64,
+    settings: &SplineSettings,
+) -> Option<Spline2> {
+    let d = dist(p1.point(), p2.point());
+    if d < 1.0 {
+        return None;
+    }
+    // Scaled frame: origin at P1, unit = |P1P2|.
+    let scale = d;
+    let to_s = |p: [f64; 2]| [(p[0] - p1.x) / scale, (p[1] - p1.y) / scale];
+    let from_s = |p: [f64; 2]| [p1.x + p[0] * scale, p1.y + p[1] * scale];
+    let t1 = p1.heading();
+    let t2 = p2.heading();
+    let q2 = to_s(p2.point());
+    let discs_s: Vec<Disc> = discs
+        .iter()
+        .map(|c| Disc {
+            centre: to_s(c.centre),
+            radius: c.radius / scale,
+        })
+        .collect();
+    let r = r_h * settings.radius_factor / scale;
+
+    let spans = ((d / settings.span_length_m).ceil() as usize).clamp(4, 24);
+    let n_ctrl = spans + 3;
+    let n_free = n_ctrl - 4; // control points 2..=spans
+    let m = settings.samples_per_span * spans + 1;
+    let basis = crate::bspline::CubicBasis::new(spans);
+    let ia = 0usize;
+    let ib = 1usize;
+    let free = |k: usize, c: usize| 2 + 2 * (k - 2) + c;
+    let n_shape = 2 + 2 * n_free;
+    let i_tau = n_shape;
+    let i_sigma = i_tau + (m - 1);
+    let n_var = i_sigma + m * discs_s.len();
+
+    // Affine expressions of a sample's position and derivatives in the variables.
+    let affine = |w: &[f64; 4], first: usize| {
+        let mut e = Affine2::default();
+        for (r_, &wr) in w.iter().enumerate() {
+            let k = first + r_;
+            if wr == 0.0 {
+                continue;
+            }
+            if k == 0 {
+                // d0 = P1 = origin
+            } else if k == 1 {
+                e.terms.push((ia, [wr * t1[0], wr * t1[1]]));
+            } else if k == n_ctrl - 2 {
+                e.c[0] += wr * q2[0];
+                e.c[1] += wr * q2[1];
+                e.terms.push((ib, [-wr * t2[0], -wr * t2[1]]));
+            } else if k == n_ctrl - 1 {
+                e.c[0] += wr * q2[0];
+                e.c[1] += wr * q2[1];
+            } else {
+                e.terms.push((free(k, 0), [wr, 0.0]));
+                e.terms.push((free(k, 1), [0.0, wr]));
+            }
+        }
+        e
+    };
+    let us: Vec<f64> = (0..m)
+        .map(|i| spans as f64 * i as f64 / (m - 1) as f64)
+        .collect();
+    let mut pos = Vec::with_capacity(m);
+    let mut vel = Vec::with_capacity(m);
+    let mut acc = Vec::with_capacity(m);
+    for &u in &us {
+        let b = basis.at(u);
+        pos.push(affine(&b.n, b.first));
+        vel.push(affine(&b.d1, b.first));
+        acc.push(affine(&b.d2, b.first));
+    }
+
+    // First curve: control points evenly on the chord, pushed radially out of the discs.
+    let mut z = vec![0.0; n_var];
+    z[ia] = 1.0 / (3.0 * spans as f64);
+    z[ib] = z[ia];
+    let chord_normal = [-q2[1], q2[0]];
+    for k in 2..=spans {
+        let f = (k - 1) as f64 / (spans - 1) as f64;
+        let a = [z[ia] * t1[0], z[ia] * t1[1]];
+        let b = [q2[0] - z[ib] * t2[0], q2[1] - z[ib] * t2[1]];
+        let mut p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+        for c in &discs_s {
+            let v = [p[0] - c.centre[0], p[1] - c.centre[1]];
+            let l = v[0].hypot(v[1]);
+            if l < 1.15 * c.radius {
+                let dir = if l > 1e-9 {
+                    [v[0] / l, v[1] / l]
+                } else {
+                    chord_normal
+                };
+                p = [
+                    c.centre[0] + 1.2 * c.radius * dir[0],
+                    c.centre[1] + 1.2 * c.radius * dir[1],
+                ];
+            }
+        }
+        z[free(k, 0)] = p[0];
+        z[free(k, 1)] = p[1];
+    }
+
+    let solver_settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(80)
+        .build()
+        .ok()?;
+    let penalty = 100.0;
+    let mut prev_len = f64::INFINITY;
+    let mut feasible = false;
+    for _ in 0..settings.max_iterations {
+        let p_now: Vec<[f64; 2]> = pos.iter().map(|e| e.value(&z)).collect();
+        let v_now: Vec<[f64; 2]> = vel.iter().map(|e| e.value(&z)).collect();
+        let len_now: f64 = p_now.windows(2).map(|w| dist(w[0], w[1])).sum();
+        let v_ref = 0.8 * len_now / spans as f64;
+
+        let mut lin = Rows::default();
+        // a, b ≥ 0 and σ ≥ 0.
+        lin.push(0.0, &[(ia, -1.0)]);
+        lin.push(0.0, &[(ib, -1.0)]);
+        for k in 0..m * discs_s.len() {
+            lin.push(0.0, &[(i_sigma + k, -1.0)]);
+        }
+        // Clearance: n·(p − c) + σ ≥ ρ, n the outward normal at the current point.
+        for (kd, c) in discs_s.iter().enumerate() {
+            for i in 0..m {
+                let v = [p_now[i][0] - c.centre[0], p_now[i][1] - c.centre[1]];
+                let l = v[0].hypot(v[1]);
+                let n = if l > 1e-12 {
+                    [v[0] / l, v[1] / l]
+                } else {
+                    chord_normal
+                };
+                let (c0, mut terms) = pos[i].dot(n);
+                terms.push((i_sigma + kd * m + i, 1.0));
+                // g = c0 + terms·z − n·c − ρ ≥ 0
+                lin.push_expr(
+                    c0 - (n[0] * c.centre[0] + n[1] * c.centre[1]) - c.radius,
+                    &terms,
+                );
+            }
+        }
+        // Speed: t·p' ≥ v_ref, t the current unit tangent.
+        for i in 0..m {
+            let l = v_now[i][0].hypot(v_now[i][1]);
+            let t = if l > 1e-12 {
+                [v_now[i][0] / l, v_now[i][1] / l]
+            } else {
+                t1
+            };
+            let (c0, terms) = vel[i].dot(t);
+            lin.push_expr(c0 - v_ref, &terms);
+        }
+        let n_lin = lin.b.len();
+        let mut rows = lin;
+        let mut cones = vec![SupportedConeT::NonnegativeConeT(n_lin)];
+        // Length: τ_i ≥ ‖p_{i+1} − p_i‖.
+        for i in 0..m - 1 {
+            let dp = pos[i + 1].minus(&pos[i]);
+            rows.push_expr(0.0, &[(i_tau + i, 1.0)]);
+            let (cx, tx) = dp.dot([1.0, 0.0]);
+            rows.push_expr(cx, &tx);
+            let (cy, ty) = dp.dot([0.0, 1.0]);
+            rows.push_expr(cy, &ty);
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+        // Curvature: ‖p''‖ ≤ v_ref²/R, which with |p'| ≥ v_ref bounds κ by 1/R.
+        for e in &acc {
+            rows.push_expr(v_ref * v_ref / r, &[]);
+            let (cx, tx) = e.dot([1.0, 0.0]);
+            rows.push_expr(cx, &tx);
+            let (cy, ty) = e.dot([0.0, 1.0]);
+            rows.push_expr(cy, &ty);
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+        let mut q = vec![0.0; n_var];
+        for qi in q.iter_mut().skip(i_tau).take(m - 1) {
+            *qi = 1.0;
+        }
+        for qi in q.iter_mut().skip(i_sigma) {
+            *qi = penalty;
+        }
+        let n_rows = rows.b.len();
+        let a = CscMatrix::new_from_triplets(n_rows, n_var, rows.i, rows.j, rows.v);
+        let p = CscMatrix::zeros((n_var, n_var));
+        let mut solver =
+            DefaultSolver::new(&p, &q, &a, &rows.b, &cones, solver_settings.clone()).ok()?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            _ => return None,
+        }
+        z.copy_from_slice(&solver.solution.x);
+        let sigma_max = z[i_sigma..].iter().fold(0.0f64, |a, &b| a.max(b));
+        let len: f64 = z[i_tau..i_sigma].iter().sum();
+        let converged = (prev_len - len).abs() <= settings.length_tolerance * len;
+        prev_len = len;
+        feasible = sigma_max <= 1e-7;
+        if feasible && converged {
+            break;
+        }
+    }
+    if !feasible {
+        return None;
+    }
+    // Control points in metres.
+    let mut ctrl = Vec::with_capacity(n_ctrl);
+    ctrl.push(p1.point());
+    ctrl.push(from_s([z[ia] * t1[0], z[ia] * t1[1]]));
+    for k in 2..=spans {
+        ctrl.push(from_s([z[free(k, 0)], z[free(k, 1)]]));
+    }
+    ctrl.push(from_s([q2[0] - z[ib] * t2[0], q2[1] - z[ib] * t2[1]]));
+    ctrl.push(p2.point());
+    let spline = Spline2::new(ctrl);
+    // Curvature on a dense grid: the SOCP imposed it only at the samples.
+    let dense = 32 * spans;
+    let kmax = 1.0 / r_h;
+    for k in 0..=dense {
+        let u = spans as f64 * k as f64 / dense as f64;
+        let (_, d1, _) = spline.eval(u);
+        if d1[0].hypot(d1[1]) < 1e-9 || spline.curvature(u).abs() > kmax * (1.0 + 1e-9) {
+            return None;
+        }
+    }
+    Some(spline)
+}
