@@ -39,7 +39,7 @@ pub struct HeuristicOptions {
 /// Calibrated on the 2-core dev machine so that the work budget, not the clock, ends a run
 /// that has the machine to itself, leaving head room for a loaded machine (see
 /// docs/benchmarks.md).
-pub const DEFAULT_WORK_PER_SECOND: f64 = 20.0e6;
+pub const DEFAULT_WORK_PER_SECOND: f64 = 40.0e6;
 
 impl Default for HeuristicOptions {
     fn default() -> Self {

@@ -18,3 +18,4 @@ pub use problem_file::{
     ProblemFile, ProblemFileError, RouteOutput, SolutionOutput, parse_problem, solution_output,
     solve_problem_json,
 };
+pub mod tsplib;
