@@ -43,7 +43,7 @@ impl CubicBasis {
     }
 
     #[inline]
-    fn t(&self, i: usize) -> f64 {
+    pub(crate) fn t(&self, i: usize) -> f64 {
         self.knots[i]
     }
 
@@ -119,6 +119,10 @@ pub struct Spline2 {
     s_table: Vec<f64>,
 }
 
+fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 fn combine(b: &[f64; 4], first: usize, ctrl: &[[f64; 2]]) -> [f64; 2] {
     let mut p = [0.0; 2];
     for r in 0..4 {
@@ -187,7 +191,7 @@ impl Spline2 {
             let a = k as f64 * h;
             for (x, w) in X.iter().zip(W) {
                 let (_, d1, _) = self.eval(a + 0.5 * h * (x + 1.0));
-                s += 0.5 * h * w * d1[0].hypot(d1[1]);
+                s += 0.5 * h * w * (d1[0] * d1[0] + d1[1] * d1[1]).sqrt();
             }
             self.u_table.push(a + h);
             self.s_table.push(s);
@@ -224,6 +228,36 @@ impl Spline2 {
         u
     }
 
+    /// Arc length from the start to parameter `u`.
+    pub fn s_at(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, self.basis.domain());
+        let k = self
+            .u_table
+            .partition_point(|&v| v <= u)
+            .clamp(1, self.u_table.len() - 1)
+            - 1;
+        self.s_table[k] + self.segment_length(self.u_table[k], u)
+    }
+
+    /// An upper bound on |p'(u)| over the whole spline (hodograph control polygon).
+    pub fn max_speed_bound(&self) -> f64 {
+        // p' is a quadratic B-spline whose control points are 3(d_{i+1} − d_i)/Δ with
+        // Δ = t_{i+4} − t_{i+1}; the curve lies in their convex hull.
+        let mut m = 0.0f64;
+        for i in 0..self.control.len() - 1 {
+            let den = self.basis_knot(i + 4) - self.basis_knot(i + 1);
+            if den > 0.0 {
+                let d = dist2(self.control[i + 1], self.control[i]);
+                m = m.max(3.0 * d / den);
+            }
+        }
+        m
+    }
+
+    fn basis_knot(&self, i: usize) -> f64 {
+        self.basis.t(i)
+    }
+
     fn segment_length(&self, a: f64, b: f64) -> f64 {
         const X: [f64; 3] = [-0.774_596_669_241_483, 0.0, 0.774_596_669_241_483];
         const W: [f64; 3] = [
@@ -236,7 +270,7 @@ impl Spline2 {
             .zip(W)
             .map(|(x, w)| {
                 let (_, d1, _) = self.eval(a + 0.5 * h * (x + 1.0));
-                0.5 * h * w * d1[0].hypot(d1[1])
+                0.5 * h * w * (d1[0] * d1[0] + d1[1] * d1[1]).sqrt()
             })
             .sum()
     }

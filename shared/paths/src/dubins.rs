@@ -97,6 +97,9 @@ impl DubinsPath {
     }
 }
 
+/// Squared normalised straight length below which the two circles of LSL/RSR coincide.
+const COINCIDENT: f64 = 1e-12;
+
 #[inline]
 fn m2pi(a: f64) -> f64 {
     a.rem_euclid(TAU)
@@ -155,7 +158,12 @@ impl Normalised {
                 if p2 < 0.0 {
                     return None;
                 }
-                let th = (cb - ca).atan2(d + sa - sb);
+                // Coincident circles (p = 0) leave the tangent direction undefined: one arc.
+                let th = if p2 < COINCIDENT {
+                    b
+                } else {
+                    (cb - ca).atan2(d + sa - sb)
+                };
                 Some([m2pi(th - a), p2.sqrt(), m2pi(b - th)])
             }
             Word::Rsr => {
@@ -163,7 +171,11 @@ impl Normalised {
                 if p2 < 0.0 {
                     return None;
                 }
-                let th = (ca - cb).atan2(d - sa + sb);
+                let th = if p2 < COINCIDENT {
+                    b
+                } else {
+                    (ca - cb).atan2(d - sa + sb)
+                };
                 Some([m2pi(a - th), p2.sqrt(), m2pi(th - b)])
             }
             Word::Lsr => {

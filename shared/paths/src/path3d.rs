@@ -103,7 +103,16 @@ impl Path3 {
     /// lower bound: pieces whose horizontal distance already exceeds the radius are
     /// skipped; the others are sampled densely and the sample spacing is subtracted.
     pub fn min_clearance(&self, obstacles: &[Obstacle]) -> f64 {
-        const STEP_H: f64 = 10.0;
+        // A coarse pass certifies most pieces; a fine one settles the close calls.
+        let coarse = self.min_clearance_step(obstacles, 50.0);
+        if coarse >= 0.0 {
+            coarse
+        } else {
+            self.min_clearance_step(obstacles, 5.0)
+        }
+    }
+
+    fn min_clearance_step(&self, obstacles: &[Obstacle], step_h_m: f64) -> f64 {
         let slope = 1.0 / self.max_abs_pitch().cos();
         let mut worst = f64::INFINITY;
         let mut s0 = 0.0;
@@ -115,13 +124,30 @@ impl Path3 {
                     worst = worst.min(lb - o.radius_m);
                     continue;
                 }
-                let n = ((len / STEP_H).ceil() as usize).max(1);
-                let step3 = len / n as f64 * slope;
-                for k in 0..=n {
-                    let s = s0 + len * k as f64 / n as f64;
-                    let pose = piece.pose_at(len * k as f64 / n as f64);
-                    let (h, _) = self.vertical.at(s);
-                    let c = o.clearance([pose.x, pose.y, h]) - 0.5 * step3;
+                // Sample points with their horizontal arc length; a spline is stepped in
+                // its parameter (cheaper than by arc length), the step bounded by its speed.
+                let samples: Box<dyn Iterator<Item = ([f64; 2], f64, f64)>> = match piece {
+                    Piece::Spline(sp) => {
+                        let vmax = sp.max_speed_bound();
+                        let n = ((vmax * sp.basis.domain() / step_h_m).ceil() as usize).max(1);
+                        let du = sp.basis.domain() / n as f64;
+                        Box::new((0..=n).map(move |k| {
+                            let u = k as f64 * du;
+                            (sp.eval(u).0, sp.s_at(u), vmax * du)
+                        }))
+                    }
+                    _ => {
+                        let n = ((len / step_h_m).ceil() as usize).max(1);
+                        let step = len / n as f64;
+                        Box::new((0..=n).map(move |k| {
+                            let pose = piece.pose_at(k as f64 * step);
+                            ([pose.x, pose.y], k as f64 * step, step)
+                        }))
+                    }
+                };
+                for (xy, s_local, step_h) in samples {
+                    let (h, _) = self.vertical.at(s0 + s_local);
+                    let c = o.clearance([xy[0], xy[1], h]) - 0.5 * step_h * slope;
                     worst = worst.min(c);
                 }
             }

@@ -35,8 +35,8 @@ pub struct SplineSettings {
 impl Default for SplineSettings {
     fn default() -> Self {
         SplineSettings {
-            samples_per_span: 4,
-            span_length_m: 2500.0,
+            samples_per_span: 3,
+            span_length_m: 3000.0,
             radius_factor: 1.03,
             max_iterations: 12,
             length_tolerance: 1e-4,
@@ -151,7 +151,7 @@ pub fn avoid(
     let n_shape = 2 + 2 * n_free;
     let i_tau = n_shape;
     let i_sigma = i_tau + (m - 1);
-    let n_var = i_sigma + m * discs_s.len();
+    let n_var = i_sigma + discs_s.len();
 
     // Affine expressions of a sample's position and derivatives in the variables.
     let affine = |w: &[f64; 4], first: usize| {
@@ -224,6 +224,9 @@ pub fn avoid(
     let solver_settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(80)
+        .tol_gap_abs(1e-7)
+        .tol_gap_rel(1e-7)
+        .tol_feas(1e-7)
         .build()
         .ok()?;
     let penalty = 100.0;
@@ -239,21 +242,25 @@ pub fn avoid(
         // a, b ≥ 0 and σ ≥ 0.
         lin.push(0.0, &[(ia, -1.0)]);
         lin.push(0.0, &[(ib, -1.0)]);
-        for k in 0..m * discs_s.len() {
+        for k in 0..discs_s.len() {
             lin.push(0.0, &[(i_sigma + k, -1.0)]);
         }
-        // Clearance: n·(p − c) + σ ≥ ρ, n the outward normal at the current point.
+        // Clearance: n·(p − c) + σ ≥ ρ, n the outward normal at the current point; only
+        // for samples that are near the disc now (the others are checked after the solve).
         for (kd, c) in discs_s.iter().enumerate() {
             for i in 0..m {
                 let v = [p_now[i][0] - c.centre[0], p_now[i][1] - c.centre[1]];
                 let l = v[0].hypot(v[1]);
+                if l > 2.0 * c.radius + 0.1 {
+                    continue;
+                }
                 let n = if l > 1e-12 {
                     [v[0] / l, v[1] / l]
                 } else {
                     chord_normal
                 };
                 let (c0, mut terms) = pos[i].dot(n);
-                terms.push((i_sigma + kd * m + i, 1.0));
+                terms.push((i_sigma + kd, 1.0));
                 // g = c0 + terms·z − n·c − ρ ≥ 0
                 lin.push_expr(
                     c0 - (n[0] * c.centre[0] + n[1] * c.centre[1]) - c.radius,
@@ -316,7 +323,13 @@ pub fn avoid(
         let len: f64 = z[i_tau..i_sigma].iter().sum();
         let converged = (prev_len - len).abs() <= settings.length_tolerance * len;
         prev_len = len;
-        feasible = sigma_max <= 1e-7;
+        let clear = pos.iter().all(|e| {
+            let p = e.value(&z);
+            discs_s
+                .iter()
+                .all(|c| dist(p, c.centre) >= c.radius * (1.0 - 1e-9))
+        });
+        feasible = sigma_max <= 1e-7 && clear;
         if feasible && converged {
             break;
         }
