@@ -2,4 +2,16 @@
 //! free-final-time optimal control problems on a multi-interval mesh, solved by SQP over
 //! Clarabel QPs, plus the aircraft leg problem, its initial guesses and its verification.
 
+pub mod eigen;
 pub mod lg;
+pub mod problem;
+pub mod solution;
+pub mod sqp;
+pub mod transcription;
+pub mod verify;
+
+pub use problem::{Bound, OcpProblem, Scalar};
+pub use solution::{GpmSolution, IntervalSolution, Trajectory};
+pub use sqp::{Guess, SolveStats, SolveStatus, SqpSettings, solve};
+pub use transcription::Mesh;
+pub use verify::{IntegrationSettings, integrate};

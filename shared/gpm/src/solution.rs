@@ -1,0 +1,110 @@
+//! A GPM solution in physical units, its Lagrange interpolation within each interval (the
+//! transcription's own polynomials, SPEC "Stage 3") and resampling on a ≤ 1 s grid for output.
+
+use crate::lg::LgInterval;
+use crate::sqp::{SolveStats, SolveStatus};
+
+#[derive(Debug, Clone)]
+pub struct IntervalSolution {
+    pub t0: f64,
+    pub t1: f64,
+    pub lg: LgInterval,
+    /// States at τ0 = −1 and the N LG points.
+    pub x: Vec<Vec<f64>>,
+    /// Controls at the N LG points.
+    pub u: Vec<Vec<f64>>,
+    /// State at τ = 1 (the Gauss-quadrature end state, = next interval's τ0 state).
+    pub x_end: Vec<f64>,
+}
+
+impl IntervalSolution {
+    fn tau(&self, t: f64) -> f64 {
+        (2.0 * (t - self.t0) / (self.t1 - self.t0) - 1.0).clamp(-1.0, 1.0)
+    }
+    pub fn state_at(&self, t: f64) -> Vec<f64> {
+        let tau = self.tau(t);
+        if tau == 1.0 {
+            return self.x_end.clone();
+        }
+        let b = self.lg.state_basis(tau);
+        combine(&b, &self.x)
+    }
+    pub fn control_at(&self, t: f64) -> Vec<f64> {
+        let b = self.lg.control_basis(self.tau(t));
+        combine(&b, &self.u)
+    }
+}
+
+fn combine(b: &[f64], v: &[Vec<f64>]) -> Vec<f64> {
+    let mut out = vec![0.0; v[0].len()];
+    for (bi, vi) in b.iter().zip(v) {
+        for (o, x) in out.iter_mut().zip(vi) {
+            *o += bi * x;
+        }
+    }
+    out
+}
+
+/// The result of a solve: always present, with an honest status.
+#[derive(Debug, Clone)]
+pub struct GpmSolution {
+    pub t_f: f64,
+    pub intervals: Vec<IntervalSolution>,
+    pub x_final: Vec<f64>,
+    pub status: SolveStatus,
+    pub stats: SolveStats,
+}
+
+/// States and controls on a time grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    pub t: Vec<f64>,
+    pub x: Vec<Vec<f64>>,
+    pub u: Vec<Vec<f64>>,
+}
+
+impl GpmSolution {
+    /// Index of the interval holding time t (the earlier one at a shared boundary).
+    pub fn interval_index(&self, t: f64) -> usize {
+        self.intervals
+            .iter()
+            .position(|iv| t <= iv.t1)
+            .unwrap_or(self.intervals.len() - 1)
+    }
+    pub fn state_at(&self, t: f64) -> Vec<f64> {
+        if t >= self.t_f {
+            return self.x_final.clone();
+        }
+        self.intervals[self.interval_index(t)].state_at(t)
+    }
+    pub fn control_at(&self, t: f64) -> Vec<f64> {
+        self.intervals[self.interval_index(t)].control_at(t)
+    }
+    /// Samples at most `dt_max` apart, both ends included, uniformly spaced.
+    pub fn resample(&self, dt_max: f64) -> Trajectory {
+        let k = (self.t_f / dt_max).ceil().max(1.0) as usize;
+        let t: Vec<f64> = (0..=k).map(|i| self.t_f * i as f64 / k as f64).collect();
+        Trajectory {
+            x: t.iter().map(|&ti| self.state_at(ti)).collect(),
+            u: t.iter().map(|&ti| self.control_at(ti)).collect(),
+            t,
+        }
+    }
+    /// Time of every collocation node with its state and control.
+    pub fn nodes(&self) -> Trajectory {
+        let mut out = Trajectory {
+            t: vec![],
+            x: vec![],
+            u: vec![],
+        };
+        for iv in &self.intervals {
+            for (k, u) in iv.u.iter().enumerate() {
+                let tau = iv.lg.support[k + 1];
+                out.t.push(iv.t0 + (tau + 1.0) / 2.0 * (iv.t1 - iv.t0));
+                out.x.push(iv.x[k + 1].clone());
+                out.u.push(u.clone());
+            }
+        }
+        out
+    }
+}

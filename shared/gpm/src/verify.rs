@@ -1,0 +1,205 @@
+//! Independent check of a solution: integrate ẋ = f(x, u(t)) from the initial state with the
+//! solution's own interpolated controls by Dormand–Prince 5(4) with step-size control
+//! (Hairer, Nørsett & Wanner, Solving ODEs I, §II.4–5), interval by interval.
+
+use crate::problem::OcpProblem;
+use crate::solution::{GpmSolution, Trajectory};
+
+/// Tolerances of the reference integration.
+#[derive(Debug, Clone, Copy)]
+pub struct IntegrationSettings {
+    pub rtol: f64,
+    pub atol: f64,
+    /// Longest step; also the spacing bound of the recorded grid.
+    pub max_step: f64,
+}
+
+impl Default for IntegrationSettings {
+    fn default() -> Self {
+        IntegrationSettings {
+            rtol: 1e-10,
+            atol: 1e-9,
+            max_step: 0.5,
+        }
+    }
+}
+
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+/// Fifth-order weights (= last row of A, FSAL) and the fourth-order embedded ones.
+const B5: [f64; 7] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+    0.0,
+];
+const B4: [f64; 7] = [
+    5179.0 / 57600.0,
+    0.0,
+    7571.0 / 16695.0,
+    393.0 / 640.0,
+    -92097.0 / 339200.0,
+    187.0 / 2100.0,
+    1.0 / 40.0,
+];
+
+/// Integrates ẋ = rhs(t, x) from t0 to t1, recording every accepted step (ends included).
+pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
+    mut rhs: F,
+    t0: f64,
+    t1: f64,
+    x0: &[f64],
+    s: &IntegrationSettings,
+    out: &mut Trajectory,
+) -> Vec<f64> {
+    let n = x0.len();
+    let mut t = t0;
+    let mut x = x0.to_vec();
+    let mut h = (t1 - t0)
+        .min(s.max_step)
+        .min(0.01 * (t1 - t0).abs().max(1e-3));
+    let mut k = vec![vec![0.0; n]; 7];
+    k[0] = rhs(t, &x);
+    let mut steps = 0usize;
+    while t < t1 && steps < 1_000_000 {
+        steps += 1;
+        if t + h > t1 {
+            h = t1 - t;
+        }
+        for st in 1..7 {
+            let xs: Vec<f64> = (0..n)
+                .map(|i| x[i] + h * (0..st).map(|j| A[st][j] * k[j][i]).sum::<f64>())
+                .collect();
+            k[st] = rhs(t + C[st] * h, &xs);
+        }
+        let xn: Vec<f64> = (0..n)
+            .map(|i| x[i] + h * (0..7).map(|j| B5[j] * k[j][i]).sum::<f64>())
+            .collect();
+        let mut err: f64 = 0.0;
+        for i in 0..n {
+            let e = h * (0..7).map(|j| (B5[j] - B4[j]) * k[j][i]).sum::<f64>();
+            let sc = s.atol + s.rtol * x[i].abs().max(xn[i].abs());
+            err = err.max((e / sc).abs());
+        }
+        if err <= 1.0 || h < 1e-12 {
+            t += h;
+            x = xn;
+            k[0] = k[6].clone();
+            out.t.push(t);
+            out.x.push(x.clone());
+            out.u.push(vec![]);
+        }
+        let fac = if err == 0.0 {
+            5.0
+        } else {
+            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+        };
+        h = (h * fac).min(s.max_step);
+    }
+    x
+}
+
+/// Integrates the problem's dynamics over the solution's controls (Lagrange interpolation
+/// through the LG-node controls of each interval, clamped to the control bounds as the
+/// actuator would), restarting at interval boundaries where the control polynomial changes.
+/// Returns the recorded trajectory, controls filled in at each recorded time.
+pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSettings) -> Trajectory {
+    let ub = p.control_bounds();
+    let n = p.n_states();
+    let mut x = sol.intervals[0].x[0].clone();
+    let mut out = Trajectory {
+        t: vec![0.0],
+        x: vec![x.clone()],
+        u: vec![vec![]],
+    };
+    for iv in &sol.intervals {
+        let ctrl = |t: f64| -> Vec<f64> {
+            let mut u = iv.control_at(t);
+            for (ui, b) in u.iter_mut().zip(&ub) {
+                *ui = b.clamp(*ui);
+            }
+            u
+        };
+        x = dopri5(
+            |t, xs| {
+                let u = ctrl(t);
+                let mut dx = vec![0.0; n];
+                p.dynamics(xs, &u, &mut dx);
+                dx
+            },
+            iv.t0,
+            iv.t1,
+            &x,
+            s,
+            &mut out,
+        );
+    }
+    let last_iv = sol.intervals.len() - 1;
+    for (i, t) in out.t.iter().enumerate() {
+        let j = sol.interval_index(*t).min(last_iv);
+        let mut u = sol.intervals[j].control_at(*t);
+        for (ui, b) in u.iter_mut().zip(&ub) {
+            *ui = b.clamp(*ui);
+        }
+        out.u[i] = u;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dopri5_exponential_and_oscillator() {
+        let s = IntegrationSettings::default();
+        let mut tr = Trajectory {
+            t: vec![],
+            x: vec![],
+            u: vec![],
+        };
+        let x = dopri5(|_, x| vec![x[0]], 0.0, 1.0, &[1.0], &s, &mut tr);
+        assert!((x[0] - std::f64::consts::E).abs() < 1e-8);
+        let x = dopri5(
+            |_, x| vec![x[1], -x[0]],
+            0.0,
+            10.0,
+            &[1.0, 0.0],
+            &s,
+            &mut tr,
+        );
+        assert!((x[0] - 10f64.cos()).abs() < 1e-8 && (x[1] + 10f64.sin()).abs() < 1e-8);
+    }
+}
