@@ -221,3 +221,50 @@ fn every_edge_of_the_article_mission_is_feasible() {
             .any(|e| e.result.as_ref().unwrap().avoids_obstacles)
     );
 }
+
+#[test]
+fn obstacles_in_the_middle_are_flown_around() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let ac = Aircraft::default();
+    let (mut avoided, mut infeasible) = (0, 0);
+    let n = 120;
+    for _ in 0..n {
+        let dist = rng.random_range(25e3..45e3);
+        let bearing: f64 = rng.random_range(-180.0..180.0f64).to_radians();
+        let (s, c) = bearing.sin_cos();
+        let a = state(0.0, 0.0, 4000.0, rng.random_range(-180.0..180.0), 0.0);
+        let b = state(
+            dist * s,
+            dist * c,
+            4000.0,
+            rng.random_range(-180.0..180.0),
+            0.0,
+        );
+        let off = rng.random_range(-2000.0..2000.0);
+        let obs = vec![Obstacle {
+            x_m: 0.5 * b.x + off * c,
+            y_m: 0.5 * b.y - off * s,
+            z_m: 0.0,
+            radius_m: rng.random_range(4500.0..6000.0),
+        }];
+        match plan(&a, &b, &obs, &ac) {
+            Ok(p) => {
+                check_invariants(&p, &a, &b, &obs, &ac)
+                    .unwrap_or_else(|m| panic!("{}: {m}", p.word));
+                if p.avoids_obstacles {
+                    avoided += 1;
+                    assert!(p.word.contains('B'));
+                }
+            }
+            Err(_) => infeasible += 1,
+        }
+    }
+    // A dome across the chord at 4 km always blocks the plain Dubins words that run straight
+    // through it; the planner must find a way round on (nearly) every case.
+    assert!(
+        avoided > n / 2,
+        "only {avoided} of {n} flew round with a B-spline"
+    );
+    assert!(infeasible <= n / 20, "{infeasible} of {n} infeasible");
+}
