@@ -1,1 +1,88 @@
-fn main() {}
+//! The 8 aircraft legs of the article's mission (Table 4 assignment) from the straight-line
+//! guess SI: per-leg t_f, status, QPs, time, ms per QP, verification end error and the
+//! flight's character. `cargo bench -p uavmp-gpm` (set GPM_VERBOSE=1 for SQP traces,
+//! GPM_LEGS=0,3 to pick legs).
+
+use std::time::Instant;
+use uavmp_gpm::{LegOptions, article_legs, solve_leg_si};
+
+fn main() {
+    let mut opts = LegOptions::default();
+    opts.sqp.verbose = std::env::var("GPM_VERBOSE").is_ok();
+    let pick: Option<Vec<usize>> = std::env::var("GPM_LEGS")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect());
+    println!(
+        "{:<22} {:>5} {:>9} {:<14} {:>4} {:>4} {:>8} {:>7} {:>9} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6}",
+        "leg",
+        "mesh",
+        "t_f s",
+        "status",
+        "QPs",
+        "el",
+        "time ms",
+        "ms/QP",
+        "end err m",
+        "dV m/s",
+        "clear m",
+        "dive m",
+        "Vmax",
+        "δ≥.99",
+        "V_end"
+    );
+    let mut times = Vec::new();
+    for (i, leg) in article_legs().iter().enumerate() {
+        if pick.as_ref().is_some_and(|p| !p.contains(&i)) {
+            continue;
+        }
+        let t0 = Instant::now();
+        let s = solve_leg_si(&leg.aircraft, &leg.start, &leg.end, &leg.obstacles, &opts);
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        times.push(ms);
+        let st = &s.gpm.stats;
+        let v = &s.verification;
+        let status = match &s.gpm.status {
+            uavmp_gpm::SolveStatus::Converged => "converged".to_string(),
+            uavmp_gpm::SolveStatus::IterationLimit => "iter-limit".to_string(),
+            uavmp_gpm::SolveStatus::Infeasible { .. } => "infeasible".to_string(),
+        };
+        println!(
+            "{:<22} {:>2}x{:<2} {:>9.3} {:<14} {:>4} {:>4} {:>8.0} {:>7.1} {:>9.2} {:>8.3} {:>9.1} {:>8.0} {:>6.1} {:>6.2} {:>6.1}",
+            leg.name,
+            s.gpm.intervals.len(),
+            s.gpm.intervals[0].u.len(),
+            s.gpm.t_f,
+            status,
+            st.qps,
+            st.elastic_qps,
+            ms,
+            st.qp_time_s * 1e3 / st.qps.max(1) as f64,
+            v.end_position_error_m,
+            v.end_speed_error_mps,
+            v.min_obstacle_clearance_m,
+            s.summary.min_altitude_below_start_m,
+            s.summary.max_speed_mps,
+            s.summary.full_throttle_share,
+            s.summary.end_speed_mps,
+        );
+        if let uavmp_gpm::SolveStatus::Infeasible { reason } = &s.gpm.status {
+            println!("    reason: {reason}");
+        }
+        if v.worst_state_bound_violation.1 > 1e-6 || v.worst_control_overshoot.1 > 1e-6 {
+            println!(
+                "    dense-grid bound violation: {} {:.3e}; control overshoot {} {:.3e}",
+                v.worst_state_bound_violation.0,
+                v.worst_state_bound_violation.1,
+                v.worst_control_overshoot.0,
+                v.worst_control_overshoot.1
+            );
+        }
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    if !times.is_empty() {
+        println!(
+            "median solve time per leg: {:.0} ms (wall clock of solve_leg_si, both turn directions when tried)",
+            times[times.len() / 2]
+        );
+    }
+}

@@ -2,6 +2,9 @@
 //! free-final-time optimal control problems on a multi-interval mesh, solved by SQP over
 //! Clarabel QPs, plus the aircraft leg problem, its initial guesses and its verification.
 
+// Index loops mirror the formulas (D_kl X_l,i, Σ_k w_k f_k) and read better than iterator zips.
+#![allow(clippy::needless_range_loop)]
+
 pub mod eigen;
 pub mod lg;
 pub mod problem;
@@ -15,3 +18,8 @@ pub use solution::{GpmSolution, IntervalSolution, Trajectory};
 pub use sqp::{Guess, SolveStats, SolveStatus, SqpSettings, solve};
 pub use transcription::Mesh;
 pub use verify::{IntegrationSettings, integrate};
+pub mod aircraft_leg;
+pub use aircraft_leg::{
+    AircraftLeg, InitialGuess, LegOptions, LegSolution, LegSpec, LegSummary, LegVerification,
+    article_legs, solve_leg, solve_leg_si, straight_line_guess, verify_leg,
+};

@@ -220,7 +220,7 @@ struct QpResult {
 fn qp_settings(tol: f64) -> DefaultSettings<f64> {
     // Presolve and zero-dropping off: both forbid data updates later.
     DefaultSettingsBuilder::default()
-        .verbose(false)
+        .verbose(std::env::var("GPM_QP_VERBOSE").is_ok())
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
         .tol_gap_abs(tol)
@@ -682,8 +682,9 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         let viol = res.theta_inf();
         if s.verbose {
             eprintln!(
-                "qp {:3} ipm {:3} t_f {:.6} Δt {:+.2e} θ∞ {:.2e} |Δ|∞ {:.2e} α {:.4}{}",
+                "qp {:3} rebuilds {:2} ipm {:3} t_f {:.6} Δt {:+.2e} θ∞ {:.2e} |Δ|∞ {:.2e} α {:.4}{}",
                 stats.qps,
+                stats.qp_rebuilds,
                 r.iterations,
                 it.z[lay.t] * tr.ts,
                 dz[lay.t] * tr.ts,

@@ -12,6 +12,11 @@ pub struct IntegrationSettings {
     pub atol: f64,
     /// Longest step; also the spacing bound of the recorded grid.
     pub max_step: f64,
+    /// Clamp the interpolated controls to their bounds (an actuator would). Off by default:
+    /// the Gauss quadrature integrates the unclamped control polynomial exactly, so clamping
+    /// an overshooting interpolant between nodes (chattering singular arcs) makes the check
+    /// disagree with the transcription for reasons that are not transcription errors.
+    pub clamp_controls: bool,
 }
 
 impl Default for IntegrationSettings {
@@ -20,6 +25,7 @@ impl Default for IntegrationSettings {
             rtol: 1e-10,
             atol: 1e-9,
             max_step: 0.5,
+            clamp_controls: false,
         }
     }
 }
@@ -132,8 +138,7 @@ pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
 }
 
 /// Integrates the problem's dynamics over the solution's controls (Lagrange interpolation
-/// through the LG-node controls of each interval, clamped to the control bounds as the
-/// actuator would), restarting at interval boundaries where the control polynomial changes.
+/// through the LG-node controls of each interval), restarting at interval boundaries where the control polynomial changes.
 /// Returns the recorded trajectory, controls filled in at each recorded time.
 pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSettings) -> Trajectory {
     let ub = p.control_bounds();
@@ -147,8 +152,10 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
     for iv in &sol.intervals {
         let ctrl = |t: f64| -> Vec<f64> {
             let mut u = iv.control_at(t);
-            for (ui, b) in u.iter_mut().zip(&ub) {
-                *ui = b.clamp(*ui);
+            if s.clamp_controls {
+                for (ui, b) in u.iter_mut().zip(&ub) {
+                    *ui = b.clamp(*ui);
+                }
             }
             u
         };
@@ -169,11 +176,7 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
     let last_iv = sol.intervals.len() - 1;
     for (i, t) in out.t.iter().enumerate() {
         let j = sol.interval_index(*t).min(last_iv);
-        let mut u = sol.intervals[j].control_at(*t);
-        for (ui, b) in u.iter_mut().zip(&ub) {
-            *ui = b.clamp(*ui);
-        }
-        out.u[i] = u;
+        out.u[i] = sol.intervals[j].control_at(*t);
     }
     out
 }

@@ -5,6 +5,11 @@ use proptest::prelude::*;
 use uavmp_gpm::transcription::Transcription;
 use uavmp_gpm::{Bound, Mesh, OcpProblem, Scalar};
 
+mod derivatives_common {
+    include!("common/derivatives_check.rs");
+}
+use derivatives_common::{check_jacobian, check_node_hessian};
+
 /// A small problem whose dynamics touch every state and control nonlinearly.
 struct Toy;
 impl OcpProblem for Toy {
@@ -48,38 +53,6 @@ impl OcpProblem for Toy {
     }
 }
 
-pub fn check_jacobian<P: OcpProblem>(tr: &Transcription<P>, z: &[f64]) -> Result<(), String> {
-    let res = tr.residuals(z);
-    let n_eq = res.eq.len();
-    let rows = n_eq + res.path.len();
-    let mut dense = vec![0.0; rows * z.len()];
-    for (r, c, v) in tr.constraint_jacobian(z) {
-        dense[r * z.len() + c] += v;
-    }
-    for c in 0..z.len() {
-        let h = 1e-6 * z[c].abs().max(1.0);
-        let mut zp = z.to_vec();
-        zp[c] += h;
-        let rp = tr.residuals(&zp);
-        zp[c] -= 2.0 * h;
-        let rm = tr.residuals(&zp);
-        let fd = |r: usize| {
-            if r < n_eq {
-                (rp.eq[r] - rm.eq[r]) / (2.0 * h)
-            } else {
-                (rp.path[r - n_eq] - rm.path[r - n_eq]) / (2.0 * h)
-            }
-        };
-        for r in 0..rows {
-            let (a, b) = (dense[r * z.len() + c], fd(r));
-            if (a - b).abs() > 1e-6 * (1.0 + b.abs()) {
-                return Err(format!("row {r} col {c}: exact {a} fd {b}"));
-            }
-        }
-    }
-    Ok(())
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(16))]
     #[test]
@@ -90,5 +63,6 @@ proptest! {
         let t = tr.lay.t;
         z[t] = 1.0 + vals[0].abs();
         check_jacobian(&tr, &z).map_err(TestCaseError::fail)?;
+        check_node_hessian(&tr, &z).map_err(TestCaseError::fail)?;
     }
 }

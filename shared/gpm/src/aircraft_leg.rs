@@ -1,0 +1,531 @@
+//! The aircraft leg of SPEC.md "Stage 3": minimum-time flight between two fully fixed
+//! boundary states (α free) under SPEC's point-mass model and bounds, clear of hemispherical
+//! obstacles; initial guesses (the straight-line SI of GPM-NOTES item 3) and verification.
+
+use crate::problem::{Bound, OcpProblem, Scalar};
+use crate::solution::{GpmSolution, Trajectory};
+use crate::sqp::{Guess, SqpSettings, solve};
+use crate::transcription::Mesh;
+use crate::verify::{IntegrationSettings, dopri5};
+use std::f64::consts::TAU;
+use uavmp_model::aircraft::RHO0_KGPM3;
+use uavmp_model::{Aircraft, Obstacle, StateRad};
+
+/// State indices (uavmp_model::STATE_NAMES order).
+pub const X: usize = 0;
+pub const Y: usize = 1;
+pub const H: usize = 2;
+pub const V: usize = 3;
+pub const GAMMA: usize = 4;
+pub const PSI: usize = 5;
+pub const ALPHA: usize = 6;
+pub const MU: usize = 7;
+
+/// SPEC's dynamics over any scalar; the same equations as `Aircraft::state_derivative`.
+pub fn aircraft_dynamics<S: Scalar>(ac: &Aircraft, x: &[S], u: &[S], dx: &mut [S]) {
+    let (h, v, gamma, psi, alpha, mu) = (x[H], x[V], x[GAMMA], x[PSI], x[ALPHA], x[MU]);
+    let rho = (S::from(1.0) - h * (0.0065 / 288.15)).powf(4.2559) * RHO0_KGPM3;
+    let q = rho * v * v * 0.5;
+    let cl = alpha * ac.cl_alpha + ac.cl0;
+    let cd = cl * cl * ac.k_induced + ac.cd0;
+    let lift = q * cl * ac.wing_area_m2;
+    let drag = q * cd * ac.wing_area_m2;
+    let thrust = u[2] * rho * (ac.thrust_max_n / RHO0_KGPM3);
+    let (m, g) = (ac.mass_kg, ac.gravity_mps2);
+    let (sa, ca) = alpha.sin_cos();
+    let (sg, cg) = gamma.sin_cos();
+    let (sp, cp) = psi.sin_cos();
+    let (sm, cm) = mu.sin_cos();
+    let normal = lift + thrust * sa;
+    dx[X] = v * cg * sp;
+    dx[Y] = v * cg * cp;
+    dx[H] = v * sg;
+    dx[V] = (thrust * ca - drag) / m - sg * g;
+    dx[GAMMA] = (normal * cm - cg * (m * g)) / (v * m);
+    dx[PSI] = normal * sm / (v * m * cg);
+    dx[ALPHA] = u[0];
+    dx[MU] = u[1];
+}
+
+pub fn state_vector(s: &StateRad) -> [f64; 8] {
+    [s.x, s.y, s.h, s.v, s.pitch, s.course, 0.0, s.roll]
+}
+
+/// One leg as an optimal control problem.
+#[derive(Debug, Clone)]
+pub struct AircraftLeg {
+    pub aircraft: Aircraft,
+    pub start: StateRad,
+    /// The end state with its course already unwrapped relative to the start.
+    pub end: StateRad,
+    pub obstacles: Vec<Obstacle>,
+    /// Added to every obstacle radius at the nodes, for what happens between nodes.
+    pub margin_m: f64,
+}
+
+impl AircraftLeg {
+    fn radius(&self, o: &Obstacle) -> f64 {
+        o.radius_m + self.margin_m
+    }
+}
+
+impl OcpProblem for AircraftLeg {
+    fn n_states(&self) -> usize {
+        8
+    }
+    fn n_controls(&self) -> usize {
+        3
+    }
+    fn n_path(&self) -> usize {
+        self.obstacles.len()
+    }
+    fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]) {
+        aircraft_dynamics(&self.aircraft, x, u, dx)
+    }
+    /// r²/R² − 1 ≥ 0: smooth everywhere (unlike r − R at the centre) and O(1) near the dome.
+    fn path<S: Scalar>(&self, x: &[S], _u: &[S], g: &mut [S]) {
+        for (gi, o) in g.iter_mut().zip(&self.obstacles) {
+            let r = self.radius(o);
+            let dx = (x[X] - o.x_m) / r;
+            let dy = (x[Y] - o.y_m) / r;
+            let dz = (x[H] - o.z_m) / r;
+            *gi = dx * dx + dy * dy + dz * dz - 1.0;
+        }
+    }
+    /// Nodes farther than 2R horizontally from an obstacle get no QP row for it (−35 % QP
+    /// time in GPM-NOTES); the line search still sees the constraint.
+    fn path_relevant(&self, i: usize, x: &[f64]) -> bool {
+        let o = &self.obstacles[i];
+        let r = self.radius(o);
+        (x[X] - o.x_m).hypot(x[Y] - o.y_m) <= 2.0 * r
+    }
+    fn state_bounds(&self) -> Vec<Bound> {
+        let a = &self.aircraft;
+        vec![
+            Bound::FREE,
+            Bound::FREE,
+            Bound::new(a.h_min_m, a.h_max_m),
+            Bound::new(a.speed_min_mps, a.speed_max_mps),
+            Bound::new(-a.pitch_max_rad, a.pitch_max_rad),
+            Bound::FREE,
+            Bound::new(a.alpha_min_rad, a.alpha_max_rad),
+            Bound::new(-a.roll_max_rad, a.roll_max_rad),
+        ]
+    }
+    fn control_bounds(&self) -> Vec<Bound> {
+        let a = &self.aircraft;
+        vec![
+            Bound::new(-a.alpha_rate_max_rps, a.alpha_rate_max_rps),
+            Bound::new(-a.roll_rate_max_rps, a.roll_rate_max_rps),
+            Bound::new(a.throttle_min, a.throttle_max),
+        ]
+    }
+    fn tf_bound(&self) -> Bound {
+        Bound::new(1.0, 1e5)
+    }
+    fn initial_state(&self) -> Vec<Option<f64>> {
+        let s = &self.start;
+        vec![
+            Some(s.x),
+            Some(s.y),
+            Some(s.h),
+            Some(s.v),
+            Some(s.pitch),
+            Some(s.course),
+            None,
+            Some(s.roll),
+        ]
+    }
+    fn final_state(&self) -> Vec<Option<f64>> {
+        let s = &self.end;
+        vec![
+            Some(s.x),
+            Some(s.y),
+            Some(s.h),
+            Some(s.v),
+            Some(s.pitch),
+            Some(s.course),
+            None,
+            Some(s.roll),
+        ]
+    }
+    /// GPM-NOTES: positions by 10 km, speed by 100 m/s, time by 100 s, angles in rad;
+    /// the angle rates by their ~0.1 rad/s bounds.
+    fn state_scale(&self) -> Vec<f64> {
+        vec![1e4, 1e4, 1e4, 100.0, 1.0, 1.0, 1.0, 1.0]
+    }
+    fn control_scale(&self) -> Vec<f64> {
+        vec![0.1, 0.1, 1.0]
+    }
+    fn time_scale(&self) -> f64 {
+        100.0
+    }
+}
+
+/// A first guess for a leg: states (and optionally controls) sampled along a path, time
+/// from 0; its last time is the estimated duration. Without controls, α̇ and μ̇ come from
+/// differences of α and μ and the throttle is 0.5.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialGuess {
+    pub t_s: Vec<f64>,
+    pub states: Vec<[f64; 8]>,
+    pub controls: Option<Vec<[f64; 3]>>,
+}
+
+impl InitialGuess {
+    pub fn duration_s(&self) -> f64 {
+        self.t_s[self.t_s.len() - 1] - self.t_s[0]
+    }
+    fn to_guess(&self) -> Guess {
+        let n = self.t_s.len();
+        let u = match &self.controls {
+            Some(c) => c.iter().map(|c| c.to_vec()).collect(),
+            None => (0..n)
+                .map(|i| {
+                    let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+                    let dt = (self.t_s[b] - self.t_s[a]).max(1e-9);
+                    let d = |k: usize| (self.states[b][k] - self.states[a][k]) / dt;
+                    vec![d(ALPHA), d(MU), 0.5]
+                })
+                .collect(),
+        };
+        Guess {
+            t: self.t_s.clone(),
+            x: self.states.iter().map(|s| s.to_vec()).collect(),
+            u: Some(u),
+        }
+    }
+}
+
+/// The end course unwrapped to lie within π of `reference` (a course near the leg's end).
+pub fn unwrap_course_near(course: f64, reference: f64) -> f64 {
+    course + TAU * ((reference - course) / TAU).round()
+}
+
+/// The two candidate end courses: the shortest turn from the start course, and the other
+/// way round.
+pub fn end_course_candidates(start: &StateRad, end: &StateRad) -> (f64, f64) {
+    let short = unwrap_course_near(end.course, start.course);
+    let other = if short >= start.course {
+        short - TAU
+    } else {
+        short + TAU
+    };
+    (short, other)
+}
+
+/// GPM-NOTES item 3's SI: the straight line, course interpolated from the start course to
+/// `end_course` (already unwrapped), V = 250, γ = 0, α = 0.05, δ = 0.5, t_f = distance/250.
+pub fn straight_line_guess(start: &StateRad, end: &StateRad, end_course: f64) -> InitialGuess {
+    let dist =
+        ((end.x - start.x).powi(2) + (end.y - start.y).powi(2) + (end.h - start.h).powi(2)).sqrt();
+    let tf = (dist / 250.0).max(1.0);
+    let k = 50;
+    let mut t_s = Vec::with_capacity(k + 1);
+    let mut states = Vec::with_capacity(k + 1);
+    for i in 0..=k {
+        let s = i as f64 / k as f64;
+        let l = |a: f64, b: f64| a + s * (b - a);
+        t_s.push(s * tf);
+        states.push([
+            l(start.x, end.x),
+            l(start.y, end.y),
+            l(start.h, end.h),
+            250.0,
+            0.0,
+            l(start.course, end_course),
+            0.05,
+            0.0,
+        ]);
+    }
+    InitialGuess {
+        t_s,
+        states,
+        controls: Some(vec![[0.0, 0.0, 0.5]; k + 1]),
+    }
+}
+
+/// How a leg is meshed and solved.
+#[derive(Debug, Clone)]
+pub struct LegOptions {
+    pub points_per_interval: usize,
+    /// Intervals are at most this long at the guessed duration (GPM-NOTES: ~10 s).
+    pub max_interval_s: f64,
+    pub min_intervals: usize,
+    /// The guessed duration is stretched by this factor when sizing the mesh, because
+    /// guesses (SI above all) underestimate how long the turns take.
+    pub duration_margin: f64,
+    pub obstacle_margin_m: f64,
+    pub sqp: SqpSettings,
+    pub integration: IntegrationSettings,
+}
+
+impl Default for LegOptions {
+    fn default() -> Self {
+        LegOptions {
+            points_per_interval: 8,
+            max_interval_s: 10.0,
+            min_intervals: 4,
+            duration_margin: 1.1,
+            obstacle_margin_m: 50.0,
+            sqp: SqpSettings::default(),
+            integration: IntegrationSettings::default(),
+        }
+    }
+}
+
+impl LegOptions {
+    pub fn mesh_for(&self, duration_s: f64) -> Mesh {
+        let k = (duration_s * self.duration_margin / self.max_interval_s).ceil() as usize;
+        Mesh::uniform(k.max(self.min_intervals), self.points_per_interval)
+    }
+}
+
+/// What the reference integration of a solution shows.
+#[derive(Debug, Clone)]
+pub struct LegVerification {
+    /// ‖(x, y, h)(t_f) − target‖ after integrating the solution's controls from the start.
+    pub end_position_error_m: f64,
+    pub end_speed_error_mps: f64,
+    /// |course error| modulo 360°.
+    pub end_course_error_rad: f64,
+    /// Worst excursion of h, V, γ, α, μ beyond their bounds on the dense grid (in each
+    /// bound's unit: m, m/s, rad), as (state name, amount); 0 when inside.
+    pub worst_state_bound_violation: (&'static str, f64),
+    /// Worst overshoot of the interpolated controls beyond their bounds between the nodes.
+    pub worst_control_overshoot: (&'static str, f64),
+    /// Smallest ‖P − P_o‖ − R_o over the dense grid and all obstacles (true radii);
+    /// +∞ without obstacles.
+    pub min_obstacle_clearance_m: f64,
+    /// The integrated trajectory (steps ≤ `max_step` apart).
+    pub dense: Trajectory,
+}
+
+/// The flight's character, for reports: the optimal legs dive, ride V_max, climb at the end.
+#[derive(Debug, Clone, Copy)]
+pub struct LegSummary {
+    pub min_altitude_below_start_m: f64,
+    pub max_speed_mps: f64,
+    pub full_throttle_share: f64,
+    pub end_speed_mps: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct LegSolution {
+    pub gpm: GpmSolution,
+    pub problem: AircraftLeg,
+    pub verification: LegVerification,
+    pub summary: LegSummary,
+}
+
+/// Integrates SPEC's model (the model crate's own f64 `state_derivative`, independent of
+/// the generic dynamics the solver used) over the solution's interpolated controls.
+pub fn verify_leg(
+    leg: &AircraftLeg,
+    sol: &GpmSolution,
+    s: &IntegrationSettings,
+) -> LegVerification {
+    let ac = &leg.aircraft;
+    let ub = leg.control_bounds();
+    let xb = leg.state_bounds();
+    let mut x = sol.intervals[0].x[0].clone();
+    let mut dense = Trajectory {
+        t: vec![0.0],
+        x: vec![x.clone()],
+        u: vec![vec![]],
+    };
+    let mut overshoot: (&'static str, f64) = ("none", 0.0);
+    for iv in &sol.intervals {
+        x = dopri5(
+            |t, xs| {
+                let mut u = iv.control_at(t);
+                if s.clamp_controls {
+                    for (ui, b) in u.iter_mut().zip(&ub) {
+                        *ui = b.clamp(*ui);
+                    }
+                }
+                let xa: [f64; 8] = xs.try_into().expect("8 states");
+                ac.state_derivative(&xa, &[u[0], u[1], u[2]]).to_vec()
+            },
+            iv.t0,
+            iv.t1,
+            &x,
+            s,
+            &mut dense,
+        );
+    }
+    for (i, &t) in dense.t.iter().enumerate() {
+        let j = sol.interval_index(t);
+        let raw = sol.intervals[j].control_at(t);
+        for (k, (ui, b)) in raw.iter().zip(&ub).enumerate() {
+            let v = b.violation(*ui);
+            if v > overshoot.1 {
+                overshoot = (uavmp_model::CONTROL_NAMES[k], v);
+            }
+        }
+        dense.u[i] = raw;
+    }
+    let mut worst: (&'static str, f64) = ("none", 0.0);
+    let mut clearance = f64::INFINITY;
+    for xs in &dense.x {
+        for (k, b) in xb.iter().enumerate() {
+            let v = b.violation(xs[k]);
+            if v > worst.1 {
+                worst = (uavmp_model::STATE_NAMES[k], v);
+            }
+        }
+        for o in &leg.obstacles {
+            clearance = clearance.min(o.clearance([xs[X], xs[Y], xs[H]]));
+        }
+    }
+    let e = dense.x.last().expect("at least the start").clone();
+    let tgt = &leg.end;
+    let dc = unwrap_course_near(e[PSI] - tgt.course, 0.0).abs();
+    LegVerification {
+        end_position_error_m: ((e[X] - tgt.x).powi(2)
+            + (e[Y] - tgt.y).powi(2)
+            + (e[H] - tgt.h).powi(2))
+        .sqrt(),
+        end_speed_error_mps: (e[V] - tgt.v).abs(),
+        end_course_error_rad: dc,
+        worst_state_bound_violation: worst,
+        worst_control_overshoot: overshoot,
+        min_obstacle_clearance_m: clearance,
+        dense,
+    }
+}
+
+fn summarize(leg: &AircraftLeg, d: &Trajectory) -> LegSummary {
+    let mut hmin = f64::INFINITY;
+    let mut vmax: f64 = 0.0;
+    let mut full = 0.0;
+    for i in 0..d.t.len() {
+        hmin = hmin.min(d.x[i][H]);
+        vmax = vmax.max(d.x[i][V]);
+        if i + 1 < d.t.len() && d.u[i][2] >= 0.99 {
+            full += d.t[i + 1] - d.t[i];
+        }
+    }
+    let tf = d.t[d.t.len() - 1];
+    LegSummary {
+        min_altitude_below_start_m: leg.start.h - hmin,
+        max_speed_mps: vmax,
+        full_throttle_share: if tf > 0.0 { full / tf } else { 0.0 },
+        end_speed_mps: d.x[d.x.len() - 1][V],
+    }
+}
+
+/// Solves one leg from a guess. The end course is unwrapped to the one nearest the guess's
+/// final course (so the guess decides which way round the leg turns).
+pub fn solve_leg(
+    aircraft: &Aircraft,
+    start: &StateRad,
+    end: &StateRad,
+    obstacles: &[Obstacle],
+    guess: &InitialGuess,
+    opts: &LegOptions,
+) -> LegSolution {
+    let last = guess.states[guess.states.len() - 1];
+    let mut end_u = *end;
+    end_u.course = unwrap_course_near(end.course, last[PSI]);
+    let mut start_u = *start;
+    // The guess may carry the start course in another turn of 2π; follow it.
+    start_u.course = unwrap_course_near(start.course, guess.states[0][PSI]);
+    let leg = AircraftLeg {
+        aircraft: *aircraft,
+        start: start_u,
+        end: end_u,
+        obstacles: obstacles.to_vec(),
+        margin_m: opts.obstacle_margin_m,
+    };
+    let mesh = opts.mesh_for(guess.duration_s());
+    let gpm = solve(&leg, &mesh, &guess.to_guess(), &opts.sqp);
+    let verification = verify_leg(&leg, &gpm, &opts.integration);
+    let summary = summarize(&leg, &verification.dense);
+    LegSolution {
+        gpm,
+        problem: leg,
+        verification,
+        summary,
+    }
+}
+
+/// Solves a leg from the straight-line guess; when the course change exceeds 135° it also
+/// tries the other way round and keeps the better (converged first, then shorter t_f).
+pub fn solve_leg_si(
+    aircraft: &Aircraft,
+    start: &StateRad,
+    end: &StateRad,
+    obstacles: &[Obstacle],
+    opts: &LegOptions,
+) -> LegSolution {
+    let (short, other) = end_course_candidates(start, end);
+    let first = solve_leg(
+        aircraft,
+        start,
+        end,
+        obstacles,
+        &straight_line_guess(start, end, short),
+        opts,
+    );
+    if (short - start.course).abs() <= 135f64.to_radians() {
+        return first;
+    }
+    let second = solve_leg(
+        aircraft,
+        start,
+        end,
+        obstacles,
+        &straight_line_guess(start, end, other),
+        opts,
+    );
+    let key = |s: &LegSolution| (!s.gpm.status.is_converged(), s.gpm.t_f);
+    if key(&second) < key(&first) {
+        second
+    } else {
+        first
+    }
+}
+
+/// A leg to fly: named boundary states, the aircraft and the obstacles.
+#[derive(Debug, Clone)]
+pub struct LegSpec {
+    pub name: String,
+    pub aircraft: Aircraft,
+    pub start: StateRad,
+    pub end: StateRad,
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// The 8 legs of the article's mission under its Table 4 assignment (UAV1: 5, 4;
+/// UAV2: 1, 2; UAV3: 3), entry → targets → exit.
+pub fn article_legs() -> Vec<LegSpec> {
+    let m = uavmp_model::parse_mission("paper-3uav-5tgt.json", uavmp_model::PAPER_MISSION_JSON)
+        .expect("the shipped article mission is valid");
+    let routes: [(u32, &[u32]); 3] = [(1, &[5, 4]), (2, &[1, 2]), (3, &[3])];
+    let mut legs = Vec::new();
+    for (uav, targets) in routes {
+        let u = m.uavs.iter().find(|u| u.id == uav).expect("UAV in mission");
+        let ac = m.aircraft_type(&u.aircraft);
+        let mut stops = vec![(format!("entry{uav}"), u.entry.to_rad())];
+        for t in targets {
+            let tg = m
+                .targets
+                .iter()
+                .find(|x| x.id == *t)
+                .expect("target in mission");
+            stops.push((format!("T{t}"), tg.state.to_rad()));
+        }
+        stops.push((format!("exit{uav}"), u.exit.to_rad()));
+        for w in stops.windows(2) {
+            legs.push(LegSpec {
+                name: format!("UAV{uav} {}→{}", w[0].0, w[1].0),
+                aircraft: ac,
+                start: w[0].1,
+                end: w[1].1,
+                obstacles: m.obstacles.clone(),
+            });
+        }
+    }
+    legs
+}

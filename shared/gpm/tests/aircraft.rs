@@ -1,0 +1,114 @@
+//! The aircraft leg: generic dynamics against the model crate's f64 derivative, exact
+//! derivatives against finite differences, and two of the article's legs solved from SI
+//! and verified by integration (the other six run in `benches/legs.rs`).
+
+use proptest::prelude::*;
+use uavmp_gpm::aircraft_leg::{AircraftLeg, aircraft_dynamics, end_course_candidates};
+use uavmp_gpm::transcription::{Mesh, Transcription};
+use uavmp_gpm::{LegOptions, OcpProblem, article_legs, solve_leg_si, straight_line_guess};
+use uavmp_model::Aircraft;
+
+mod derivatives_common {
+    include!("common/derivatives_check.rs");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test]
+    fn dynamics_match_the_model(
+        x in -5e4f64..5e4, y in -5e4f64..5e4, h in 2000f64..10000.0, v in 180f64..300.0,
+        g in -1.0f64..1.0, psi in -7.0f64..7.0, a in -0.1f64..0.2, mu in -1.0f64..1.0,
+        ad in -0.1f64..0.1, md in -0.15f64..0.15, d in 0.0f64..1.0,
+    ) {
+        let ac = Aircraft::default();
+        let s = [x, y, h, v, g, psi, a, mu];
+        let u = [ad, md, d];
+        let want = ac.state_derivative(&s, &u);
+        let mut got = [0.0; 8];
+        aircraft_dynamics(&ac, &s, &u, &mut got);
+        for i in 0..8 {
+            prop_assert!((got[i] - want[i]).abs() <= 1e-12 * (1.0 + want[i].abs()), "{i}: {} vs {}", got[i], want[i]);
+        }
+    }
+}
+
+fn obstacle_leg() -> AircraftLeg {
+    // UAV2 entry2 → T1 flies straight at the dome at (27 km, 12 km).
+    let l = &article_legs()[3];
+    let (short, _) = end_course_candidates(&l.start, &l.end);
+    let mut end = l.end;
+    end.course = short;
+    AircraftLeg {
+        aircraft: l.aircraft,
+        start: l.start,
+        end,
+        obstacles: l.obstacles.clone(),
+        margin_m: 50.0,
+    }
+}
+
+#[test]
+fn aircraft_jacobian_and_hessian_match_finite_differences() {
+    let leg = obstacle_leg();
+    let g = straight_line_guess(&leg.start, &leg.end, leg.end.course);
+    let tr = Transcription::new(&leg, &Mesh::uniform(3, 5));
+    let guess = uavmp_gpm::Guess {
+        t: g.t_s.clone(),
+        x: g.states.iter().map(|s| s.to_vec()).collect(),
+        u: Some(vec![vec![0.01, -0.02, 0.6]; g.t_s.len()]),
+    };
+    let mut z = tr.initial_point(&guess, g.duration_s());
+    // Move off the symmetric guess so that every derivative is exercised.
+    for (i, v) in z.iter_mut().enumerate() {
+        *v += 0.01 * ((i as f64) * 0.7).sin();
+    }
+    derivatives_common::check_jacobian(&tr, &z).unwrap();
+    derivatives_common::check_node_hessian(&tr, &z).unwrap();
+}
+
+#[test]
+fn article_legs_converge_from_si() {
+    let legs = article_legs();
+    assert_eq!(legs.len(), 8);
+    let opts = LegOptions::default();
+    for idx in [0usize, 3] {
+        let l = &legs[idx];
+        let s = solve_leg_si(&l.aircraft, &l.start, &l.end, &l.obstacles, &opts);
+        let v = &s.verification;
+        assert!(
+            s.gpm.status.is_converged(),
+            "{}: {:?} {:?}",
+            l.name,
+            s.gpm.status,
+            s.gpm.stats
+        );
+        assert!(
+            v.end_position_error_m < 12.0,
+            "{}: end error {} m",
+            l.name,
+            v.end_position_error_m
+        );
+        assert!(
+            v.end_speed_error_mps < 1.0,
+            "{}: speed error {}",
+            l.name,
+            v.end_speed_error_mps
+        );
+        // Clearance holds at the nodes with a 50 m margin; between nodes it may sag a little.
+        assert!(
+            v.min_obstacle_clearance_m > -5.0,
+            "{}: clearance {}",
+            l.name,
+            v.min_obstacle_clearance_m
+        );
+        // Resampling: ≤ 1 s apart, both ends, the fixed end state reached.
+        let r = s.gpm.resample(1.0);
+        assert_eq!(r.t[0], 0.0);
+        assert_eq!(*r.t.last().unwrap(), s.gpm.t_f);
+        assert!(r.t.windows(2).all(|w| w[1] - w[0] <= 1.0 + 1e-12));
+        let e = r.x.last().unwrap();
+        assert!((e[0] - l.end.x).abs() < 1e-3 && (e[1] - l.end.y).abs() < 1e-3);
+        assert!(s.gpm.t_f > 60.0 && s.gpm.t_f < 400.0);
+        let _ = s.problem.n_states();
+    }
+}
