@@ -8,6 +8,7 @@ use uavmp_gpm::transcription::{Mesh, Transcription};
 use uavmp_gpm::{LegOptions, OcpProblem, article_legs, solve_leg_si, straight_line_guess};
 use uavmp_model::Aircraft;
 
+#[allow(clippy::needless_range_loop)]
 mod derivatives_common {
     include!("common/derivatives_check.rs");
 }

@@ -5,6 +5,7 @@ use proptest::prelude::*;
 use uavmp_gpm::transcription::Transcription;
 use uavmp_gpm::{Bound, Mesh, OcpProblem, Scalar};
 
+#[allow(clippy::needless_range_loop)]
 mod derivatives_common {
     include!("common/derivatives_check.rs");
 }

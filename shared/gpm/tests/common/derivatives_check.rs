@@ -1,5 +1,4 @@
 // Shared by tests/derivatives.rs and tests/aircraft.rs (included, not a test crate of its own).
-#![allow(clippy::needless_range_loop)]
 use uavmp_gpm::OcpProblem;
 use uavmp_gpm::transcription::Transcription;
 
