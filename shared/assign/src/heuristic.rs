@@ -29,11 +29,22 @@ pub struct HeuristicOptions {
     pub neighbours: usize,
     /// Mean number of targets removed by one ruin step (SISR's c̄).
     pub mean_removed: f64,
+    /// Share of ruin steps that remove 3.5 × `mean_removed` on average.
+    pub big_ruin_share: f64,
     /// Longest string removed from one route (SISR's L_max).
     pub max_string: usize,
     /// Start and end temperature, in units of the mean edge of the initial solution.
     pub t_start: f64,
     pub t_end: f64,
+    /// Independent annealing runs at the start (see `multi_start_share`).
+    pub starts: usize,
+    /// Share of the effort spent on the `starts` runs; the rest refines the best.
+    pub multi_start_share: f64,
+    /// Start temperature of the refining phase, relative to `t_start`.
+    pub final_reheat: f64,
+    /// Weight of Σ C_i added to F during the search (times 1 − λ): with a max term many
+    /// moves leave F unchanged, and a shorter total makes room for the longest route.
+    pub tie_break: f64,
 }
 
 /// Calibrated on the 2-core dev machine so that the work budget, not the clock, ends a run
@@ -50,9 +61,14 @@ impl Default for HeuristicOptions {
             work_per_second: Some(DEFAULT_WORK_PER_SECOND),
             neighbours: 12,
             mean_removed: 10.0,
+            big_ruin_share: 0.3,
             max_string: 10,
             t_start: 0.5,
             t_end: 0.005,
+            tie_break: 1e-2,
+            starts: 4,
+            multi_start_share: 0.6,
+            final_reheat: 0.3,
         }
     }
 }
@@ -102,7 +118,7 @@ struct Inst {
 }
 
 impl Inst {
-    fn new(p: &Problem) -> Self {
+    fn new(p: &Problem, tie_break: f64) -> Self {
         let n = p.n_targets();
         let m = p.n_uavs();
         let w = n + 1;
@@ -162,7 +178,7 @@ impl Inst {
             w,
             lambda,
             // Under a flat max, a shorter total still makes room: break ties on Σ.
-            eps: 1e-4 * (1.0 - lambda),
+            eps: tie_break * (1.0 - lambda),
             d,
             class,
             order,
@@ -696,7 +712,14 @@ impl Search<'_> {
         let nonempty = s.routes.iter().filter(|r| r.k() > 0).count().max(1);
         let avg_len = n as f64 / nonempty as f64;
         let ls_max = (opts.max_string as f64).min(avg_len).max(1.0);
-        let ks_max = (4.0 * opts.mean_removed / (1.0 + ls_max) - 1.0).max(1.0);
+        // Now and then a large ruin: moving the border between routes (which decides the
+        // max) needs many targets to change route at once.
+        let mean = if self.rng.random::<f64>() < opts.big_ruin_share {
+            opts.mean_removed * 3.5
+        } else {
+            opts.mean_removed
+        };
+        let ks_max = (4.0 * mean / (1.0 + ls_max) - 1.0).max(1.0);
         let ks = (self.rng.random_range(1.0..ks_max + 1.0) as usize).max(1);
         let longest = s.top[0].1;
         let seed = if inst.lambda < 1.0 && self.rng.random::<bool>() && s.routes[longest].k() > 0 {
@@ -742,6 +765,28 @@ impl Search<'_> {
         removed
     }
 
+    /// Greedy insertion (farthest from the bases first, or in random order with blinks for
+    /// the later starts) followed by local search.
+    fn construct(&mut self, randomised: bool) -> State {
+        let inst = self.inst;
+        let empty: Vec<Route> = (0..inst.m).map(|u| Route::new(inst, u, &[])).collect();
+        let mut s = State::new(inst, empty);
+        let mut active = vec![true; inst.m];
+        let mut all: Vec<usize> = (0..inst.n).collect();
+        if randomised {
+            for t in (1..all.len()).rev() {
+                let j = self.rng.random_range(0..=t);
+                all.swap(t, j);
+            }
+        } else {
+            all.sort_by(|&a, &b| inst.base_dist[b].total_cmp(&inst.base_dist[a]));
+        }
+        self.recreate(&mut s, &all, &mut active, randomised);
+        active.fill(true);
+        self.local_search(&mut s, &mut active);
+        s
+    }
+
     fn sort_removed(&mut self, removed: &mut [usize]) {
         let inst = self.inst;
         match self.rng.random_range(0..10u32) {
@@ -761,7 +806,7 @@ impl Search<'_> {
 /// uses one (when it found no feasible one); [`Problem::evaluate`] tells.
 pub fn solve_heuristic(p: &Problem, opts: &HeuristicOptions) -> HeuristicResult {
     let start = Instant::now();
-    let inst = Inst::new(p);
+    let inst = Inst::new(p, opts.tie_break.max(0.0));
     let n = inst.n;
     let m = inst.m;
     if n == 0 {
@@ -791,14 +836,9 @@ pub fn solve_heuristic(p: &Problem, opts: &HeuristicOptions) -> HeuristicResult 
         k_neigh: opts.neighbours.max(1),
     };
 
-    let empty: Vec<Route> = (0..m).map(|u| Route::new(&inst, u, &[])).collect();
-    let mut cur = State::new(&inst, empty);
-    let mut active = vec![true; m];
-    let mut all: Vec<usize> = (0..n).collect();
-    all.sort_by(|&a, &b| inst.base_dist[b].total_cmp(&inst.base_dist[a]));
-    search.recreate(&mut cur, &all, &mut active, false);
-    active.fill(true);
-    search.local_search(&mut cur, &mut active);
+    let mut cur = search.construct(false);
+    let mut cur_phase = 0;
+    let mut active = vec![false; m];
 
     let real = |s: &State| (p.combine(s.sum, s.max()), s.sum);
     let mut best = cur.clone();
@@ -842,7 +882,44 @@ pub fn solve_heuristic(p: &Problem, opts: &HeuristicOptions) -> HeuristicResult 
         if !have_det {
             frac = start.elapsed().as_secs_f64() / time_limit.max(1e-9);
         }
-        let temp = t0 * (t1 / t0).powf(frac.min(1.0));
+        // Phases: `starts` independent annealing runs from different constructions share
+        // the first `multi_start_share` of the effort (the border between routes, which
+        // decides the max, is mostly settled early and differs between runs), then the best
+        // of all is annealed again from a lower temperature.
+        let frac = frac.min(1.0);
+        let starts = opts.starts.max(1);
+        let share = if starts > 1 {
+            opts.multi_start_share.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (phase, local) = if frac < share {
+            let x = frac / share * starts as f64;
+            ((x as usize).min(starts - 1), x.fract())
+        } else {
+            (
+                starts,
+                if share < 1.0 {
+                    (frac - share) / (1.0 - share)
+                } else {
+                    1.0
+                },
+            )
+        };
+        if phase != cur_phase {
+            cur_phase = phase;
+            if phase < starts {
+                cur = search.construct(true);
+            } else {
+                cur = best.clone();
+            }
+        }
+        let (a, b) = if phase < starts || share == 0.0 {
+            (t0, t1)
+        } else {
+            ((t0 * opts.final_reheat).max(t1), t1)
+        };
+        let temp = a * (b / a).powf(local);
 
         let mut cand = cur.clone();
         search.work += n as u64;

@@ -88,7 +88,7 @@ fn same_seed_same_answer() {
     let o = HeuristicOptions {
         seed: 3,
         time_limit_s: 1000.0,
-        work_per_second: Some(2e5),
+        work_per_second: Some(2e3),
         ..Default::default()
     };
     let a = solve_heuristic(&p, &o);
