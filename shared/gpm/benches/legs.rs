@@ -9,17 +9,34 @@ use uavmp_gpm::{LegOptions, article_legs, solve_leg_si};
 fn main() {
     let mut opts = LegOptions::default();
     opts.sqp.verbose = std::env::var("GPM_VERBOSE").is_ok();
+    if let Some(t) = std::env::var("GPM_QP_TOL")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        opts.sqp.qp_tol = t;
+    }
+    if let Some(m) = std::env::var("GPM_MARGIN")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        opts.duration_margin = m;
+    }
+    println!(
+        "settings: {} LG points per interval, intervals ≤ {} s at {}× the guessed duration, QP tol {:e}",
+        opts.points_per_interval, opts.max_interval_s, opts.duration_margin, opts.sqp.qp_tol
+    );
     let pick: Option<Vec<usize>> = std::env::var("GPM_LEGS")
         .ok()
         .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect());
     println!(
-        "{:<22} {:>5} {:>9} {:<14} {:>4} {:>4} {:>8} {:>7} {:>9} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6}",
+        "{:<22} {:>5} {:>9} {:<11} {:>4} {:>6} {:>5} {:>8} {:>7} {:>9} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6}",
         "leg",
         "mesh",
         "t_f s",
         "status",
         "QPs",
-        "el",
+        "el/reg",
+        "IPM",
         "time ms",
         "ms/QP",
         "end err m",
@@ -47,14 +64,15 @@ fn main() {
             uavmp_gpm::SolveStatus::Infeasible { .. } => "infeasible".to_string(),
         };
         println!(
-            "{:<22} {:>2}x{:<2} {:>9.3} {:<14} {:>4} {:>4} {:>8.0} {:>7.1} {:>9.2} {:>8.3} {:>9.1} {:>8.0} {:>6.1} {:>6.2} {:>6.1}",
+            "{:<22} {:>2}x{:<2} {:>9.3} {:<11} {:>4} {:>6} {:>5} {:>8.0} {:>7.1} {:>9.2} {:>8.3} {:>9.1} {:>8.0} {:>6.1} {:>6.2} {:>6.1}",
             leg.name,
             s.gpm.intervals.len(),
             s.gpm.intervals[0].u.len(),
             s.gpm.t_f,
             status,
             st.qps,
-            st.elastic_qps,
+            format!("{}/{}", st.elastic_qps, st.regularised_retries),
+            st.ipm_iterations,
             ms,
             st.qp_time_s * 1e3 / st.qps.max(1) as f64,
             v.end_position_error_m,

@@ -78,6 +78,8 @@ impl SolveStatus {
 pub struct SolveStats {
     pub qps: usize,
     pub elastic_qps: usize,
+    /// QPs re-solved with 100× Hessian regularisation after a numerical failure.
+    pub regularised_retries: usize,
     pub line_search_failures: usize,
     pub ipm_iterations: usize,
     pub qp_rebuilds: usize,
@@ -603,8 +605,26 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         stats.qps += 1;
         stats.ipm_iterations += r.iterations;
         let mut elastic = false;
+        let mut s_used = s.clone();
+        if !qp_ok(r.status)
+            && !matches!(
+                r.status,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+            )
+            && stats.qps < s.max_qps
+        {
+            // A numerical failure (not an infeasibility certificate): retry once from a
+            // fresh factorisation with more regularisation before going elastic.
+            s_used.hessian_reg = s.hessian_reg * 100.0;
+            let (rqp, _) = tr.build_qp(&it, &lins, &res, &s_used, false);
+            let mut none = None;
+            r = solve_qp(&rqp, &mut none, s.qp_tol, false, &mut stats.qp_rebuilds);
+            stats.qps += 1;
+            stats.regularised_retries += 1;
+            stats.ipm_iterations += r.iterations;
+        }
         if !qp_ok(r.status) && stats.qps < s.max_qps {
-            let (eqp, _) = tr.build_qp(&it, &lins, &res, s, true);
+            let (eqp, _) = tr.build_qp(&it, &lins, &res, &s_used, true);
             let mut none = None;
             r = solve_qp(&eqp, &mut none, s.qp_tol, false, &mut stats.qp_rebuilds);
             stats.qps += 1;
