@@ -2,7 +2,7 @@
 //! Lagrangian Hessian made PSD per node block, filter line search (Wächter & Biegler 2006,
 //! simplified), elastic mode for infeasible linearisations, a trust bound on t_f.
 
-use crate::problem::{Bound, OcpProblem};
+use crate::problem::OcpProblem;
 use crate::solution::{GpmSolution, IntervalSolution};
 use crate::transcription::{Mesh, NodeLin, Transcription};
 use clarabel::algebra::CscMatrix;
@@ -755,7 +755,6 @@ fn extract<P: OcpProblem>(
             x_end: sx(lay.x_end(j)),
         })
         .collect();
-    let _ = Bound::FREE;
     GpmSolution {
         t_f: tf,
         intervals,

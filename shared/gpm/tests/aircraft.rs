@@ -5,7 +5,7 @@
 use proptest::prelude::*;
 use uavmp_gpm::aircraft_leg::{AircraftLeg, aircraft_dynamics, end_course_candidates};
 use uavmp_gpm::transcription::{Mesh, Transcription};
-use uavmp_gpm::{LegOptions, OcpProblem, article_legs, solve_leg_si, straight_line_guess};
+use uavmp_gpm::{LegOptions, article_legs, solve_leg_si, straight_line_guess};
 use uavmp_model::Aircraft;
 
 #[allow(clippy::needless_range_loop)]
@@ -110,6 +110,5 @@ fn article_legs_converge_from_si() {
         let e = r.x.last().unwrap();
         assert!((e[0] - l.end.x).abs() < 1e-3 && (e[1] - l.end.y).abs() < 1e-3);
         assert!(s.gpm.t_f > 60.0 && s.gpm.t_f < 400.0);
-        let _ = s.problem.n_states();
     }
 }
