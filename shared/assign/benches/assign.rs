@@ -2,7 +2,9 @@
 //! 10–34 targets) and 20 × 200, against the exact optimum where it is known, then the
 //! min-max mTSP set (TSPLIB eil51, berlin52, eil76, rat99, m = 2, 3, 5, 7) against LKH-3.
 //! `cargo bench -p uavmp-assign -- [filter]` (or UAVMP_BENCH_FILTER) runs the cases whose
-//! name contains the filter; UAVMP_MTSP_SECONDS overrides the 10 s per mTSP case.
+//! name contains the filter; UAVMP_MTSP_SECONDS overrides the 10 s per mTSP case;
+//! UAVMP_BENCH_REFERENCE_S=60 adds, where the exact optimum is unknown, a 60 s run
+//! (another seed) to compare against.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -83,10 +85,13 @@ fn main() {
 
     println!("## Random instances shaped like the article's study (λ = 0.5, costs in s)");
     println!();
+    let reference_s: Option<f64> = std::env::var("UAVMP_BENCH_REFERENCE_S")
+        .ok()
+        .and_then(|s| s.parse().ok());
     println!(
-        "| case | UAVs × targets | exact F (time) | heuristic F | time | limit | stop | gap to exact |"
+        "| case | UAVs × targets | exact F (time) | heuristic F | time | limit | work (M) | stop | gap |"
     );
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut cases: Vec<(String, usize, usize, u64, f64)> = Vec::new();
     for (k, &(m, n)) in [
         (3, 10),
@@ -142,11 +147,23 @@ fn main() {
         let h = solve_heuristic(&p, &ho);
         let secs = t.elapsed().as_secs_f64();
         let f = p.evaluate(&h.assignment).expect("feasible").objective;
-        let gap = exact
-            .map(|e| format!("{:.3} %", 100.0 * (f - e) / e))
-            .unwrap_or_else(|| "unknown".into());
+        let gap = match (exact, reference_s) {
+            (Some(e), _) => format!("{:+.3} % to exact", 100.0 * (f - e) / e),
+            (None, Some(r)) => {
+                let ro = HeuristicOptions {
+                    time_limit_s: r,
+                    seed: 2,
+                    ..Default::default()
+                };
+                let rh = solve_heuristic(&p, &ro);
+                let rf = p.evaluate(&rh.assignment).expect("feasible").objective;
+                format!("{:+.3} % to {r} s run ({rf:.2})", 100.0 * (f - rf) / rf)
+            }
+            (None, None) => "unknown".into(),
+        };
         println!(
-            "| {name} | {m} × {n} | {exact_txt} | {f:.2} | {secs:.2} s | {limit} s | {:?} | {gap} |",
+            "| {name} | {m} × {n} | {exact_txt} | {f:.2} | {secs:.2} s | {limit} s | {:.0} | {:?} | {gap} |",
+            h.work as f64 / 1e6,
             h.stop
         );
     }
@@ -168,8 +185,8 @@ fn main() {
         ("eil76", [280.85, 195.72, 142.88, 127.56]),
         ("rat99", [665.99, 517.72, 450.33, 436.73]),
     ];
-    println!("| instance | m | ours (longest tour) | LKH-3 | gap | time | stop |");
-    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    println!("| instance | m | ours (longest tour) | LKH-3 | gap | time | work (M) | stop |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut worst: f64 = f64::NEG_INFINITY;
     for (name, refs) in lkh {
         let path = dir.join(format!("{name}.tsp"));
@@ -199,8 +216,11 @@ fn main() {
             let gap = 100.0 * (ev.max - refs[k]) / refs[k];
             worst = worst.max(gap);
             println!(
-                "| {name} | {m} | {:.2} | {:.2} | {gap:+.2} % | {secs:.1} s | {:?} |",
-                ev.max, refs[k], h.stop
+                "| {name} | {m} | {:.2} | {:.2} | {gap:+.2} % | {secs:.1} s | {:.0} | {:?} |",
+                ev.max,
+                refs[k],
+                h.work as f64 / 1e6,
+                h.stop
             );
         }
     }

@@ -2,11 +2,11 @@
 //! cost of every target subset, then a DP over UAVs and subset partitions keeps, per set of
 //! covered targets, the Pareto set of (Σ C_i, max C_i), which handles the max term exactly.
 //!
-//! Scaling (measured on the 2-core dev machine, release, see docs/benchmarks.md): the work
-//! is about `m·3^n·P` (P = Pareto set size, 1 when λ ∈ {0, 1}) plus `m·2^n·n²` for
-//! Held–Karp. n = 12 takes milliseconds, n = 14 well under a second, n = 16 seconds.
-//! Beyond [`ExactOptions::max_targets`] (default 16) or the time limit it refuses with an
-//! [`ExactError`] instead of running on.
+//! Scaling (measured on the 2-core dev machine, release, λ = 0.5, see docs/benchmarks.md):
+//! the work is about `m·3^n·P` (P = Pareto set size, 1 when λ ∈ {0, 1}) plus `m·2^n·n²`
+//! for Held–Karp. n = 12 takes 0.03–0.09 s (3–4 UAVs), n = 14 0.7–1.5 s (4–5 UAVs),
+//! n = 16 10–34 s (5–7 UAVs). Beyond [`ExactOptions::max_targets`] (default 16) or the time
+//! limit it refuses with an [`ExactError`] instead of running on.
 
 use crate::problem::{Assignment, Problem};
 use std::time::{Duration, Instant};

@@ -47,10 +47,10 @@ pub struct HeuristicOptions {
     pub tie_break: f64,
 }
 
-/// Calibrated on the 2-core dev machine so that the work budget, not the clock, ends a run
-/// that has the machine to itself, leaving head room for a loaded machine (see
-/// docs/benchmarks.md).
-pub const DEFAULT_WORK_PER_SECOND: f64 = 40.0e6;
+/// Calibrated on the 2-core dev machine, which does 55–65 M work units per second on one
+/// core when idle: the budget, not the clock, then ends a run at about half its time
+/// limit, so runs stay reproducible on a machine up to about twice as loaded or slow.
+pub const DEFAULT_WORK_PER_SECOND: f64 = 30.0e6;
 
 impl Default for HeuristicOptions {
     fn default() -> Self {

@@ -149,3 +149,34 @@ fn min_sum_and_min_max_differ_heuristic() {
         20.0
     ));
 }
+
+#[test]
+fn uavs_sharing_target_costs_but_not_bases() {
+    // Same target → target block for every UAV (the search reuses prefix sums across
+    // routes then), each UAV with its own entry and exit.
+    for seed in 0..6u64 {
+        let base = planar_instance(seed, 3, 9, 0.5);
+        let n = base.n_targets();
+        let uavs: Vec<UavCosts> = (0..3)
+            .map(|u| UavCosts {
+                entry_to_target: (0..n).map(|j| Some(base.cost(u, n, j))).collect(),
+                target_to_exit: (0..n).map(|j| Some(base.cost(u, j, n))).collect(),
+                entry_to_exit: Some(base.cost(u, n, n)),
+                target_to_target: (0..n)
+                    .map(|a| (0..n).map(|b| Some(base.cost(0, a, b))).collect())
+                    .collect(),
+            })
+            .collect();
+        for &lambda in &[0.0, 0.5, 1.0] {
+            let p = Problem::new(lambda, n, &uavs).unwrap();
+            let ex = solve_exact(&p, &ExactOptions::default()).unwrap();
+            let h = solve_heuristic(&p, &iters(300, seed));
+            let f = independent_objective(&p, &h.assignment.routes);
+            assert!(
+                close(f, ex.objective),
+                "seed {seed} λ {lambda}: {f} vs {}",
+                ex.objective
+            );
+        }
+    }
+}
