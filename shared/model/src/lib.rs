@@ -4,6 +4,7 @@
 
 pub mod aircraft;
 pub mod mission;
+pub mod random;
 pub mod request;
 pub mod validate;
 

@@ -193,3 +193,34 @@ fn path_requests_use_their_own_field_names() {
     let e = PathRequest::parse("r", &bad).unwrap_err().to_string();
     assert!(e.contains("aircraft.r_h_m"), "{e}");
 }
+
+#[test]
+fn random_missions_are_valid_and_reproducible() {
+    use uavmp_model::random::{RandomMissionSpec, random_mission};
+    for seed in 0..20 {
+        let spec = RandomMissionSpec {
+            uavs: 3 + seed as usize % 5,
+            targets: 10 + seed as usize,
+            obstacles: 6,
+            seed,
+        };
+        let m = random_mission(&spec);
+        uavmp_model::validate::validate_mission("random", &m).unwrap();
+        assert_eq!(m.targets.len(), spec.targets);
+        assert_eq!(m.uavs.len(), spec.uavs);
+        assert_eq!(m, random_mission(&spec));
+        for (a, ta) in m.targets.iter().enumerate() {
+            let nearest = m
+                .targets
+                .iter()
+                .enumerate()
+                .filter(|(b, _)| *b != a)
+                .map(|(_, tb)| (ta.state.x_m - tb.state.x_m).hypot(ta.state.y_m - tb.state.y_m))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                (25_000.0..=45_000.0).contains(&nearest),
+                "nearest target {nearest}"
+            );
+        }
+    }
+}

@@ -69,19 +69,19 @@ pub fn plan(
         }
         blocked.push((w, p));
     }
-    // CBC candidates: the blocked CSC words, shortest lower bound first (a B-spline middle
-    // is never shorter than the straight one it replaces).
-    let mut candidates: Vec<(Word, Path3)> = blocked
+    // CBC candidates: the blocked CSC words, smallest lower bound on their length first.
+    let h_top = from.h.max(to.h)
+        + aircraft.r_v_m * (1.0 - from.pitch.abs().max(to.pitch.abs()).cos())
+        + 1.0;
+    let mut candidates: Vec<(f64, Path3)> = blocked
         .into_iter()
         .filter(|(w, _)| matches!(w, Word::Lsl | Word::Lsr | Word::Rsl | Word::Rsr))
+        .map(|(_, p)| (cbc_lower_bound(&p, obstacles, h_top), p))
         .collect();
-    candidates.sort_by(|a, b| a.1.length_h().total_cmp(&b.1.length_h()));
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut tried = 0;
-    for (_, dubins_3d) in candidates {
-        if best
-            .as_ref()
-            .is_some_and(|b| b.length_m() <= dubins_3d.length_h())
-        {
+    for (lower_bound, dubins_3d) in candidates {
+        if best.as_ref().is_some_and(|b| b.length_m() <= lower_bound) {
             break;
         }
         tried += 1;
@@ -97,6 +97,36 @@ pub fn plan(
              tried found a clear, curvature-bounded middle segment"
         ),
     })
+}
+
+/// A lower bound on the horizontal length of any C-B-C path with the end arcs of the CSC
+/// path `p`: the arcs plus, for the middle, the longest of the chord and, for each disc the
+/// chord crosses (its keep-out at `h_top`, the smallest radius the path can meet), the
+/// shortest way from P1 to P2 through a point of the perpendicular through the disc's
+/// centre that lies outside the disc — every clear curve crosses that line there.
+fn cbc_lower_bound(p: &Path3, obstacles: &[Obstacle], h_top: f64) -> f64 {
+    let pieces = &p.horizontal.pieces;
+    let (Some(first), Some(last)) = (pieces.first(), pieces.last()) else {
+        return p.length_h();
+    };
+    let p1 = first.pose_at(first.length());
+    let p2 = last.pose_at(0.0);
+    let d = (p2.x - p1.x).hypot(p2.y - p1.y);
+    let u = p1.heading();
+    let mut middle = d;
+    for o in obstacles {
+        let r = o.keep_out_radius(h_top);
+        let (rx, ry) = (o.x_m - p1.x, o.y_m - p1.y);
+        let along = rx * u[0] + ry * u[1];
+        let lateral = (rx * u[1] - ry * u[0]).abs();
+        if r <= lateral || along <= 0.0 || along >= d {
+            continue;
+        }
+        let y = r - lateral;
+        middle = middle.max(along.hypot(y) + (d - along).hypot(y));
+    }
+    let loops = p.extra_turns as f64 * std::f64::consts::TAU * p.horizontal_radius();
+    p.length_h() - loops - d + middle
 }
 
 /// One C-B-C path: the end arcs of a blocked CSC path, a B-spline between them.
@@ -150,18 +180,12 @@ fn cbc_candidate(
                     radius: r + SPLINE_MARGIN_M,
                 })
             })
-            .filter(|d| near_chord(d, &p_exit, &p_entry))
             .collect();
-        let spline = socp_spline::avoid(
-            &p_exit,
-            &p_entry,
-            &discs,
-            aircraft.r_h_m,
-            &SplineSettings::default(),
-        )?;
-        let h = HorizontalPath {
-            pieces: vec![first.clone(), Piece::Spline(Arc::new(spline)), last.clone()],
-        };
+        let middle = avoiding_middle(&p_exit, &p_entry, &discs, aircraft.r_h_m)?;
+        let mut pieces = vec![first.clone()];
+        pieces.extend(middle);
+        pieces.push(last.clone());
+        let h = HorizontalPath { pieces };
         let path = Path3::build(h, from, to, aircraft.r_v_m, aircraft.pitch_max_rad)?;
         if path.min_clearance(obstacles) >= 0.0 {
             let word = format!("{}B{}", t1.letter(), t2.letter());
@@ -176,10 +200,111 @@ fn cbc_candidate(
     None
 }
 
+/// The middle of a CBC path from `p1` to `p2` (on one straight chord, the course along
+/// it): straight where the chord is clear, a B-spline detour over each window where it
+/// crosses discs. Windows reach `detour` beyond the blocked stretch so that the detour can
+/// leave and rejoin the chord within the turn radius; a detour that fails is retried once
+/// over a wider window. Keeping each SOCP local bounds its size by the obstacles', not by
+/// the edge's length.
+fn avoiding_middle(p1: &Pose2, p2: &Pose2, discs: &[Disc], r_h: f64) -> Option<Vec<Piece>> {
+    let d = (p2.x - p1.x).hypot(p2.y - p1.y);
+    let u = p1.heading();
+    let at = |t: f64| Pose2::new(p1.x + t * u[0], p1.y + t * u[1], p1.course);
+    // Blocked stretches of the chord, widened, merged.
+    let mut windows: Vec<(f64, f64)> = Vec::new();
+    for c in discs {
+        let (rx, ry) = (c.centre[0] - p1.x, c.centre[1] - p1.y);
+        let along = rx * u[0] + ry * u[1];
+        let lateral = (rx * u[1] - ry * u[0]).abs();
+        if lateral >= c.radius {
+            continue;
+        }
+        let half = (c.radius * c.radius - lateral * lateral).sqrt();
+        let (a, b) = (along - half, along + half);
+        if b <= 0.0 || a >= d {
+            continue;
+        }
+        let detour = (2.0 * c.radius).max(2.5 * r_h);
+        windows.push(((a - detour).max(0.0), (b + detour).min(d)));
+    }
+    windows.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for w in windows {
+        match merged.last_mut() {
+            Some(last) if w.0 <= last.1 => last.1 = last.1.max(w.1),
+            _ => merged.push(w),
+        }
+    }
+    if merged.is_empty() {
+        return Some(vec![Piece::Line {
+            start: *p1,
+            length: d,
+        }]);
+    }
+    let mut pieces = Vec::new();
+    let mut t = 0.0;
+    let mut k = 0;
+    while k < merged.len() {
+        let (mut a, mut b) = merged[k];
+        let mut spline = None;
+        'attempts: for widen in [1.0, 1.8] {
+            let extra = (widen - 1.0) * (b - a);
+            let (wa, wb) = ((a - extra).max(t), (b + extra).min(d));
+            let (q1, q2) = (at(wa), at(wb));
+            let near: Vec<Disc> = discs
+                .iter()
+                .copied()
+                .filter(|c| near_chord(c, &q1, &q2))
+                .collect();
+            for side in [0.0, 1.0, -1.0] {
+                let res =
+                    socp_spline::avoid(&q1, &q2, &near, r_h, side, &SplineSettings::default());
+                if let Some(sp) = res {
+                    spline = Some(sp);
+                    (a, b) = (wa, wb);
+                    break 'attempts;
+                }
+            }
+        }
+        let spline = spline?;
+        if a > t {
+            pieces.push(Piece::Line {
+                start: at(t),
+                length: a - t,
+            });
+        }
+        pieces.push(Piece::Spline(Arc::new(spline)));
+        t = b;
+        // A widened window may swallow the next ones.
+        k += 1;
+        while k < merged.len() && merged[k].0 < t {
+            if merged[k].1 > t {
+                // Overlap past the widened end: continue from here with the rest.
+                merged[k].0 = t;
+                break;
+            }
+            k += 1;
+        }
+    }
+    if d > t {
+        pieces.push(Piece::Line {
+            start: at(t),
+            length: d - t,
+        });
+    }
+    Some(pieces)
+}
+
 /// Whether a disc can matter for a middle segment between `a` and `b`: its centre lies
-/// within radius + half the chord of the chord's midpoint.
+/// within radius + a lateral allowance (a third of the chord, at most 20 km) of the chord.
 fn near_chord(d: &Disc, a: &Pose2, b: &Pose2) -> bool {
-    let mid = [(a.x + b.x) / 2.0, (a.y + b.y) / 2.0];
-    let half = ((a.x - b.x).hypot(a.y - b.y)) / 2.0;
-    (d.centre[0] - mid[0]).hypot(d.centre[1] - mid[1]) < d.radius + half * 1.2
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((d.centre[0] - a.x) * dx + (d.centre[1] - a.y) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let dist = (d.centre[0] - a.x - t * dx).hypot(d.centre[1] - a.y - t * dy);
+    dist < d.radius + (l2.sqrt() / 3.0).min(20_000.0)
 }

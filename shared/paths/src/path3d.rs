@@ -64,6 +64,14 @@ impl Path3 {
         }
     }
 
+    /// Radius of the first arc (the one that carries any helix turns); 0 without arcs.
+    pub fn horizontal_radius(&self) -> f64 {
+        match self.horizontal.pieces.first() {
+            Some(Piece::Arc { radius, .. }) => *radius,
+            _ => 0.0,
+        }
+    }
+
     pub fn length_h(&self) -> f64 {
         self.horizontal.length()
     }
@@ -101,57 +109,100 @@ impl Path3 {
 
     /// The smallest clearance (m) to any obstacle over the continuous path, as a certified
     /// lower bound: pieces whose horizontal distance already exceeds the radius are
-    /// skipped; the others are sampled densely and the sample spacing is subtracted.
+    /// skipped; the others are sampled (coarsely, then finely where the coarse bound is
+    /// negative) and half the 3D sample spacing is subtracted.
     pub fn min_clearance(&self, obstacles: &[Obstacle]) -> f64 {
-        // A coarse pass certifies most pieces; a fine one settles the close calls.
-        let coarse = self.min_clearance_step(obstacles, 50.0);
-        if coarse >= 0.0 {
-            coarse
-        } else {
-            self.min_clearance_step(obstacles, 5.0)
-        }
-    }
-
-    fn min_clearance_step(&self, obstacles: &[Obstacle], step_h_m: f64) -> f64 {
-        let slope = 1.0 / self.max_abs_pitch().cos();
         let mut worst = f64::INFINITY;
         let mut s0 = 0.0;
+        let mut near: Vec<&Obstacle> = Vec::new();
         for piece in &self.horizontal.pieces {
-            let len = piece.length();
+            near.clear();
             for o in obstacles {
                 let lb = piece.distance_lower_bound([o.x_m, o.y_m]);
                 if lb >= o.radius_m {
                     worst = worst.min(lb - o.radius_m);
-                    continue;
-                }
-                // Sample points with their horizontal arc length; a spline is stepped in
-                // its parameter (cheaper than by arc length), the step bounded by its speed.
-                let samples: Box<dyn Iterator<Item = ([f64; 2], f64, f64)>> = match piece {
-                    Piece::Spline(sp) => {
-                        let vmax = sp.max_speed_bound();
-                        let n = ((vmax * sp.basis.domain() / step_h_m).ceil() as usize).max(1);
-                        let du = sp.basis.domain() / n as f64;
-                        Box::new((0..=n).map(move |k| {
-                            let u = k as f64 * du;
-                            (sp.eval(u).0, sp.s_at(u), vmax * du)
-                        }))
-                    }
-                    _ => {
-                        let n = ((len / step_h_m).ceil() as usize).max(1);
-                        let step = len / n as f64;
-                        Box::new((0..=n).map(move |k| {
-                            let pose = piece.pose_at(k as f64 * step);
-                            ([pose.x, pose.y], k as f64 * step, step)
-                        }))
-                    }
-                };
-                for (xy, s_local, step_h) in samples {
-                    let (h, _) = self.vertical.at(s0 + s_local);
-                    let c = o.clearance([xy[0], xy[1], h]) - 0.5 * step_h * slope;
-                    worst = worst.min(c);
+                } else {
+                    near.push(o);
                 }
             }
-            s0 += len;
+            if !near.is_empty() {
+                let mut c = self.piece_clearance(piece, s0, &near, 50.0);
+                if c < 0.0 {
+                    c = self.piece_clearance(piece, s0, &near, 5.0);
+                }
+                worst = worst.min(c);
+            }
+            s0 += piece.length();
+        }
+        worst
+    }
+
+    /// Certified clearance lower bound of one piece (starting at horizontal arc length `s0`)
+    /// against `near` obstacles, sampled every `step_h_m` horizontally.
+    fn piece_clearance(&self, piece: &Piece, s0: f64, near: &[&Obstacle], step_h_m: f64) -> f64 {
+        let slope = 1.0 / self.max_abs_pitch().cos();
+        let mut worst = f64::INFINITY;
+        let mut check = |xy: [f64; 2], s_local: &dyn Fn() -> f64, step_h: f64| {
+            let margin = 0.5 * step_h * slope;
+            let mut h: Option<f64> = None;
+            for o in near {
+                let (dx, dy) = (xy[0] - o.x_m, xy[1] - o.y_m);
+                let dh = (dx * dx + dy * dy).sqrt();
+                // The horizontal distance alone bounds the 3D one; the altitude (which needs
+                // the arc length, costly on a spline) only where that is not enough.
+                if dh - margin >= o.radius_m {
+                    worst = worst.min(dh - o.radius_m - margin);
+                    continue;
+                }
+                let hh = *h.get_or_insert_with(|| self.vertical.at(s0 + s_local()).0);
+                worst = worst.min(o.clearance([xy[0], xy[1], hh]) - margin);
+            }
+        };
+        match piece {
+            // A spline is stepped in its parameter, the step bounded by its speed.
+            Piece::Spline(sp) => {
+                let vmax = sp.max_speed_bound();
+                let n = ((vmax * sp.basis.domain() / step_h_m).ceil() as usize).max(1);
+                let du = sp.basis.domain() / n as f64;
+                for k in 0..=n {
+                    let u = k as f64 * du;
+                    check(sp.eval(u).0, &|| sp.s_at(u), vmax * du);
+                }
+            }
+            // A line only where it passes within a radius of some obstacle.
+            Piece::Line { start, length } => {
+                let h = start.heading();
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for o in near {
+                    let (rx, ry) = (o.x_m - start.x, o.y_m - start.y);
+                    let along = rx * h[0] + ry * h[1];
+                    let lat2 = (rx * rx + ry * ry) - along * along;
+                    let r = o.radius_m + step_h_m;
+                    if lat2 < r * r {
+                        let half = (r * r - lat2).sqrt();
+                        lo = lo.min(along - half);
+                        hi = hi.max(along + half);
+                    }
+                }
+                let (lo, hi) = (lo.max(0.0), hi.min(*length));
+                if hi >= lo {
+                    let n = (((hi - lo) / step_h_m).ceil() as usize).max(1);
+                    let step = (hi - lo) / n as f64;
+                    for k in 0..=n {
+                        let s = lo + k as f64 * step;
+                        check([start.x + s * h[0], start.y + s * h[1]], &|| s, step);
+                    }
+                }
+            }
+            Piece::Arc { .. } => {
+                let len = piece.length();
+                let n = ((len / step_h_m).ceil() as usize).max(1);
+                let step = len / n as f64;
+                for k in 0..=n {
+                    let pose = piece.pose_at(k as f64 * step);
+                    check([pose.x, pose.y], &|| k as f64 * step, step);
+                }
+            }
         }
         worst
     }

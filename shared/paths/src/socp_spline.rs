@@ -23,7 +23,7 @@ pub struct Disc {
 pub struct SplineSettings {
     /// Samples per span at which length, clearance and curvature are imposed.
     pub samples_per_span: usize,
-    /// Span length aimed for (m); the span count is clamped to [4, 24].
+    /// Span length aimed for (m); the span count is clamped to [4, 200].
     pub span_length_m: f64,
     /// The curvature bound imposed is 1/(R_h · factor), a margin for between samples.
     pub radius_factor: f64,
@@ -39,7 +39,7 @@ impl Default for SplineSettings {
             span_length_m: 3000.0,
             radius_factor: 1.03,
             max_iterations: 12,
-            length_tolerance: 1e-4,
+            length_tolerance: 5e-4,
         }
     }
 }
@@ -112,12 +112,14 @@ impl Rows {
 }
 
 /// Plans the middle segment from `p1` to `p2` (courses fixed by the end arcs) around `discs`
-/// with curvature ≤ 1/`r_h`. `None` when no clear, curvature-bounded spline was found.
+/// with curvature ≤ 1/`r_h`, starting round the discs on `side` (+1 left, −1 right, 0 the
+/// nearer side of each). `None` when no clear, curvature-bounded spline was found.
 pub fn avoid(
     p1: &Pose2,
     p2: &Pose2,
     discs: &[Disc],
     r_h: f64,
+    side: f64,
     settings: &SplineSettings,
 ) -> Option<Spline2> {
     let d = dist(p1.point(), p2.point());
@@ -140,7 +142,7 @@ pub fn avoid(
         .collect();
     let r = r_h * settings.radius_factor / scale;
 
-    let spans = ((d / settings.span_length_m).ceil() as usize).clamp(4, 24);
+    let spans = ((d / settings.span_length_m).ceil() as usize).clamp(4, 200);
     let n_ctrl = spans + 3;
     let n_free = n_ctrl - 4; // control points 2..=spans
     let m = settings.samples_per_span * spans + 1;
@@ -192,47 +194,61 @@ pub fn avoid(
         acc.push(affine(&b.d2, b.first));
     }
 
-    // First curve: control points evenly on the chord, pushed radially out of the discs.
+    // First curve: control points evenly on the chord, moved sideways round each disc that
+    // they come near, on the side given by `side` (+1 left of the chord, −1 right, 0: the
+    // side away from the disc's centre). Sideways, not radially: a radial push moves points
+    // along the chord and leaves the curve through the disc.
     let mut z = vec![0.0; n_var];
     z[ia] = 1.0 / (3.0 * spans as f64);
     z[ib] = z[ia];
-    let chord_normal = [-q2[1], q2[0]];
+    let ex = [q2[0], q2[1]]; // unit chord (scaled frame, |q2| = 1)
+    let ey = [-ex[1], ex[0]]; // left of the chord
     for k in 2..=spans {
         let f = (k - 1) as f64 / (spans - 1) as f64;
         let a = [z[ia] * t1[0], z[ia] * t1[1]];
         let b = [q2[0] - z[ib] * t2[0], q2[1] - z[ib] * t2[1]];
-        let mut p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+        let p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+        let al = p[0] * ex[0] + p[1] * ex[1];
+        let mut lat = p[0] * ey[0] + p[1] * ey[1];
         for c in &discs_s {
-            let v = [p[0] - c.centre[0], p[1] - c.centre[1]];
-            let l = v[0].hypot(v[1]);
-            if l < 1.15 * c.radius {
-                let dir = if l > 1e-9 {
-                    [v[0] / l, v[1] / l]
-                } else {
-                    chord_normal
-                };
-                p = [
-                    c.centre[0] + 1.2 * c.radius * dir[0],
-                    c.centre[1] + 1.2 * c.radius * dir[1],
-                ];
+            let c_al = c.centre[0] * ex[0] + c.centre[1] * ex[1];
+            let c_lat = c.centre[0] * ey[0] + c.centre[1] * ey[1];
+            let reach = 1.3 * c.radius;
+            let da = al - c_al;
+            if da.abs() >= reach {
+                continue;
+            }
+            let sgn = if side != 0.0 {
+                side
+            } else if c_lat > 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            let need = c_lat + sgn * (reach * reach - da * da).sqrt();
+            if sgn * (need - lat) > 0.0 {
+                lat = need;
             }
         }
-        z[free(k, 0)] = p[0];
-        z[free(k, 1)] = p[1];
+        z[free(k, 0)] = al * ex[0] + lat * ey[0];
+        z[free(k, 1)] = al * ex[1] + lat * ey[1];
     }
+    let chord_normal = ey;
 
     let solver_settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(80)
-        .tol_gap_abs(1e-7)
-        .tol_gap_rel(1e-7)
+        .tol_gap_abs(1e-6)
+        .tol_gap_rel(1e-6)
         .tol_feas(1e-7)
+        .iterative_refinement_max_iter(3)
         .build()
         .ok()?;
     let penalty = 100.0;
     let mut prev_len = f64::INFINITY;
+    let mut prev_sigma = f64::INFINITY;
     let mut feasible = false;
-    for _ in 0..settings.max_iterations {
+    for iteration in 0..settings.max_iterations {
         let p_now: Vec<[f64; 2]> = pos.iter().map(|e| e.value(&z)).collect();
         let v_now: Vec<[f64; 2]> = vel.iter().map(|e| e.value(&z)).collect();
         let len_now: f64 = p_now.windows(2).map(|w| dist(w[0], w[1])).sum();
@@ -333,6 +349,11 @@ pub fn avoid(
         if feasible && converged {
             break;
         }
+        // A violation that has stopped shrinking will not vanish: this start is stuck.
+        if !feasible && iteration >= 2 && sigma_max > 0.7 * prev_sigma {
+            return None;
+        }
+        prev_sigma = sigma_max;
     }
     if !feasible {
         return None;
