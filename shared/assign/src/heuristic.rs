@@ -115,6 +115,10 @@ struct Inst {
     near_uavs: Vec<Vec<u32>>,
     /// Per target, how far it is from the bases (mean over UAVs of entry + exit).
     base_dist: Vec<f64>,
+    /// Cost of a forbidden edge.
+    big: f64,
+    /// Mean allowed edge cost.
+    mean_cost: f64,
 }
 
 impl Inst {
@@ -123,10 +127,13 @@ impl Inst {
         let m = p.n_uavs();
         let w = n + 1;
         let mut cmax = 0.0f64;
+        let (mut csum, mut ccount) = (0.0f64, 0usize);
         for u in 0..m {
             for &c in p.matrix(u) {
                 if c.is_finite() {
                     cmax = cmax.max(c);
+                    csum += c;
+                    ccount += 1;
                 }
             }
         }
@@ -184,6 +191,8 @@ impl Inst {
             order,
             near_uavs,
             base_dist,
+            big,
+            mean_cost: csum / ccount.max(1) as f64,
         }
     }
 
@@ -843,11 +852,18 @@ pub fn solve_heuristic(p: &Problem, opts: &HeuristicOptions) -> HeuristicResult 
     let real = |s: &State| (p.combine(s.sum, s.max()), s.sum);
     let mut best = cur.clone();
     let mut best_key = real(&best);
+    // The temperature scale: the mean edge of the first solution, or of the instance when
+    // that solution pays for forbidden edges (the penalty would make it meaningless).
     let per_edge = {
         let f = p.combine(cur.sum, cur.max());
         let edges =
             inst.lambda * (n + m) as f64 + (1.0 - inst.lambda) * (n as f64 / m as f64 + 1.0);
-        (f / edges.max(1.0)).max(1e-12)
+        let from_solution = f / edges.max(1.0);
+        if cur.max() < inst.big {
+            from_solution.max(1e-12)
+        } else {
+            inst.mean_cost.max(1e-12)
+        }
     };
     let t0 = opts.t_start * per_edge;
     let t1 = (opts.t_end * per_edge).min(t0);

@@ -12,7 +12,9 @@ pub struct SolveOptions {
     /// Seed, time limit and effort of the heuristic; the time limit bounds the whole call.
     pub heuristic: HeuristicOptions,
     /// Instances with at most this many targets go to the exact solver first (12 targets
-    /// take milliseconds even with 7 UAVs and λ = 0.5; see [`crate::exact`]).
+    /// take well under a second even with 7 UAVs and λ = 0.5; see [`crate::exact`]). If the
+    /// exact solver runs out of the time limit the heuristic gets what is left, and the
+    /// answer then depends on the machine's speed: keep this small for reproducible runs.
     pub exact_max_targets: usize,
 }
 
