@@ -1,20 +1,47 @@
-//! The subcommands: each reads its input, calls a stage library and prints JSON or a summary.
+//! The subcommands: each reads its input, calls a library and prints JSON or a summary.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use serde_json::json;
+use std::io::Write;
 use std::path::Path;
-use uavmp_model::{Mission, PAPER_MISSION_JSON, PathRequest, load_mission, parse_mission};
+use uavmp_model::{
+    InputError, Mission, PAPER_MISSION_JSON, PathRequest, load_mission, parse_mission,
+};
+use uavmp_paths::guess::GuessKind;
 use uavmp_paths::{EdgeRecord, graph, mission_graph};
+use uavmp_pipeline::{
+    LegRequest, PlanOptions, plan_mission, problem_document, run_leg_request, samples_csv,
+};
 
 fn print_json(v: &impl serde::Serialize) -> Result<()> {
     let text = serde_json::to_string_pretty(v)?;
-    println!("{text}");
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{text}")?;
     Ok(())
 }
 
-pub fn edges(mission: &Path, _problem: bool, no_samples: bool) -> Result<()> {
+/// Reads a request file of at most 4 MiB.
+fn read_text(path: &Path) -> Result<String, InputError> {
+    let name = path.display().to_string();
+    let meta = std::fs::metadata(path)
+        .map_err(|e| InputError::single(&name, "", format!("cannot read: {e}")))?;
+    if meta.len() > uavmp_model::validate::MAX_FILE_BYTES {
+        return Err(InputError::single(
+            &name,
+            "",
+            format!("file is {} bytes, more than the limit of 4 MiB", meta.len()),
+        ));
+    }
+    std::fs::read_to_string(path)
+        .map_err(|e| InputError::single(&name, "", format!("cannot read: {e}")))
+}
+
+pub fn edges(mission: &Path, problem: bool, no_samples: bool) -> Result<()> {
     let m = load_mission(mission)?;
     let edges = mission_graph(&m);
+    if problem {
+        return print_json(&problem_document(&m, &edges, 1.0, 1));
+    }
     let records: Vec<EdgeRecord> = edges
         .iter()
         .map(|e| {
@@ -29,8 +56,7 @@ pub fn edges(mission: &Path, _problem: bool, no_samples: bool) -> Result<()> {
 }
 
 pub fn path(request: &Path) -> Result<()> {
-    let text = std::fs::read_to_string(request)
-        .with_context(|| format!("cannot read {}", request.display()))?;
+    let text = read_text(request)?;
     let req = PathRequest::parse(&request.display().to_string(), &text)?;
     let spec = graph::EdgeSpec {
         from: graph::Node::Entry(0),
@@ -46,6 +72,26 @@ pub fn path(request: &Path) -> Result<()> {
     print_json(&rec)
 }
 
+pub fn assign(problem: &Path) -> Result<()> {
+    let text = read_text(problem)?;
+    let out = uavmp_assign::solve_problem_json(&text).map_err(|e| match e {
+        uavmp_assign::ProblemFileError::Solve(s) => anyhow::anyhow!("{}: {s}", problem.display()),
+        other => anyhow::Error::new(InputError::single(
+            &problem.display().to_string(),
+            "",
+            other.to_string(),
+        )),
+    })?;
+    print_json(&out)
+}
+
+pub fn leg(request: &Path) -> Result<()> {
+    let text = read_text(request)?;
+    let req = LegRequest::parse(&request.display().to_string(), &text)?;
+    let out = run_leg_request(&req)?;
+    print_json(&out)
+}
+
 fn load_or_default(mission: Option<&Path>) -> Result<Mission> {
     Ok(match mission {
         Some(p) => load_mission(p)?,
@@ -53,36 +99,114 @@ fn load_or_default(mission: Option<&Path>) -> Result<Mission> {
     })
 }
 
-pub fn plan(mission: Option<&Path>, out: &Path) -> Result<()> {
+pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Result<()> {
+    let Some(guess) = GuessKind::parse(guess) else {
+        bail!(InputError::single(
+            "--guess",
+            "",
+            format!("\"{guess}\" is not one of si, bi, vi, ci, cr")
+        ));
+    };
     let m = load_or_default(mission)?;
-    let t0 = std::time::Instant::now();
-    let edges = mission_graph(&m);
-    let edge_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let feasible = edges.iter().filter(|e| e.result.is_ok()).count();
-    let avoiding = edges
-        .iter()
-        .filter(|e| e.result.as_ref().is_ok_and(|p| p.avoids_obstacles))
-        .count();
     println!(
-        "mission {}: {} UAVs, {} targets, {} obstacles",
+        "mission {}: {} UAVs, {} targets, {} obstacles, λ = {}",
         m.name,
         m.uavs.len(),
         m.targets.len(),
-        m.obstacles.len()
+        m.obstacles.len(),
+        m.lambda
+    );
+    let opts = PlanOptions {
+        seed,
+        guess,
+        ..PlanOptions::default()
+    };
+    let progress = |done: usize, total: usize| {
+        eprint!("\rGPM legs: {done}/{total} done");
+        if done == total {
+            eprintln!();
+        }
+    };
+    let r = plan_mission(&m, &opts, &progress)?;
+    println!(
+        "stage 1: edge graph in {:.0} ms; stage 2: assignment in {:.0} ms; stage 3: {} legs in {:.0} ms",
+        r.timings_ms.edges,
+        r.timings_ms.assignment,
+        r.legs.len(),
+        r.timings_ms.legs
     );
     println!(
-        "stage 1: {} edges ({} feasible, {} avoid obstacles) in {:.1} ms",
-        edges.len(),
-        feasible,
-        avoiding,
-        edge_ms
+        "\nassignment ({}):",
+        if r.assignment.proven_optimal {
+            "proven optimal"
+        } else {
+            "heuristic"
+        }
     );
+    println!("  {:>4}  {:<20} {:>10}", "UAV", "targets", "C_i (s)");
+    for route in &r.assignment.routes {
+        let t: Vec<String> = route.targets.iter().map(|t| t.to_string()).collect();
+        println!(
+            "  {:>4}  {:<20} {:>10.1}",
+            route.uav,
+            t.join(", "),
+            route.cost
+        );
+    }
+    println!(
+        "  Σ C_i = {:.1} s, max C_i = {:.1} s, F = {:.1} s",
+        r.assignment.sum, r.assignment.max, r.assignment.objective
+    );
+    if let Some(a) = &r.article_assignment {
+        let f = a
+            .objective
+            .map_or("infeasible".to_string(), |f| format!("{f:.1} s"));
+        println!(
+            "  the article's Table 4 (UAV1: 5, 4; UAV2: 1, 2; UAV3: 3) under our costs: F = {f}"
+        );
+    }
+    println!("\nlegs (GPM from {}):", guess.name());
+    println!(
+        "  {:>4} {:<20} {:>14} {:>9} {:>10} {:>5} {:>9} {:>10} {:>10}",
+        "UAV", "leg", "status", "t_f (s)", "CBC est.", "QPs", "solve ms", "end err m", "clear m"
+    );
+    for l in &r.legs {
+        let t = &l.trajectory;
+        let clear = t
+            .verification
+            .min_obstacle_clearance_m
+            .map_or("-".to_string(), |c| format!("{c:.0}"));
+        println!(
+            "  {:>4} {:<20} {:>14} {:>9.2} {:>10.2} {:>5} {:>9.0} {:>10.2} {:>10}",
+            l.uav,
+            format!("{} → {}", l.from, l.to),
+            t.status,
+            t.t_f_s,
+            l.estimate_s,
+            t.iterations,
+            t.solve_ms,
+            t.verification.final_position_error_m,
+            clear
+        );
+    }
+    if !r.all_legs_converged {
+        println!(
+            "  NOT ALL LEGS CONVERGED: those legs carry their CBC path as fallback in the result."
+        );
+    }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let records: Vec<EdgeRecord> = edges.iter().map(|e| e.record()).collect();
-    let result = json!({"mission": m.name, "edges": records, "timings_ms": {"edges": edge_ms}});
     let file = out.join("result.json");
-    std::fs::write(&file, serde_json::to_string_pretty(&result)?)
+    std::fs::write(&file, serde_json::to_string_pretty(&r)?)
         .with_context(|| format!("cannot write {}", file.display()))?;
-    println!("result written to {}", file.display());
+    for l in &r.legs {
+        let csv = out.join(format!("leg-uav{}-{}.csv", l.uav, l.index));
+        std::fs::write(&csv, samples_csv(&l.trajectory))
+            .with_context(|| format!("cannot write {}", csv.display()))?;
+    }
+    println!(
+        "\nresult: {} (+ {} CSV files, one per leg)",
+        file.display(),
+        r.legs.len()
+    );
     Ok(())
 }

@@ -24,9 +24,15 @@ enum Command {
     Plan {
         /// Mission file (JSON); the embedded article mission when absent.
         mission: Option<PathBuf>,
-        /// Folder for the result JSON.
+        /// Folder for the result JSON and the per-leg CSV files.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Seed of the assignment heuristic.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Initial guess of every leg: si, bi, vi, ci or cr.
+        #[arg(long, default_value = "ci")]
+        guess: String,
     },
     /// Stage 1: the CBC edge-cost graph of a mission.
     Edges {
@@ -40,18 +46,29 @@ enum Command {
     },
     /// Stage 1 for one edge: `{"from", "to", "obstacles", "aircraft"}`.
     Path { request: PathBuf },
+    /// Stage 2: solve a PROBLEM file (as `uavmp edges --problem` writes it).
+    Assign { problem: PathBuf },
+    /// Stage 3 for one leg: `{"from", "to", "obstacles", "aircraft", "initial_guess", "nodes"}`.
+    Leg { request: PathBuf },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Plan { mission, out } => commands::plan(mission.as_deref(), &out),
+        Command::Plan {
+            mission,
+            out,
+            seed,
+            guess,
+        } => commands::plan(mission.as_deref(), &out, seed, &guess),
         Command::Edges {
             mission,
             problem,
             no_samples,
         } => commands::edges(&mission, problem, no_samples),
         Command::Path { request } => commands::path(&request),
+        Command::Assign { problem } => commands::assign(&problem),
+        Command::Leg { request } => commands::leg(&request),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

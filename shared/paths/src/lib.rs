@@ -13,4 +13,5 @@ pub mod vertical;
 
 pub use cbc::{NoPath, PlannedPath, plan};
 pub mod graph;
+pub mod guess;
 pub use graph::{Edge, EdgeRecord, EdgeSpec, Node, edge_specs, mission_graph};

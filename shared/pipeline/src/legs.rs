@@ -1,0 +1,268 @@
+//! Stage 3 in the pipeline: a leg's initial guess (SI, BI, VI, CI or CR from stage 1),
+//! its GPM solve, its verification, and the LEG output document of `uavmp leg`
+//! (docs/cli.md): nodes and ≤ 1 s samples in SI units and radians, columns named.
+
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+use uavmp_gpm::{InitialGuess, LegOptions, LegSolution, SolveStatus, Trajectory, solve_leg};
+use uavmp_model::{
+    Aircraft, AircraftOverrides, CONTROL_NAMES, InputError, Obstacle, PathRequest, Problem,
+    STATE_NAMES, State, StateRad, parse_json,
+};
+use uavmp_paths::PlannedPath;
+use uavmp_paths::guess::{GuessKind, TimedGuess, build};
+
+/// The LEG request file of `uavmp leg`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegRequest {
+    pub from: State,
+    pub to: State,
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+    #[serde(default)]
+    pub aircraft: AircraftOverrides,
+    #[serde(default = "default_guess")]
+    pub initial_guess: String,
+    /// LG points per mesh interval.
+    #[serde(default = "default_nodes")]
+    pub nodes: usize,
+}
+
+fn default_guess() -> String {
+    "ci".into()
+}
+fn default_nodes() -> usize {
+    LegOptions::default().points_per_interval
+}
+
+/// Smallest and largest LG points per interval accepted.
+pub const NODES_RANGE: (usize, usize) = (3, 30);
+
+impl LegRequest {
+    pub fn parse(source_name: &str, text: &str) -> Result<Self, InputError> {
+        let req: LegRequest = parse_json(source_name, text)?;
+        let path = PathRequest {
+            from: req.from,
+            to: req.to,
+            obstacles: req.obstacles.clone(),
+            aircraft: req.aircraft.clone(),
+        };
+        let mut problems = match path.validate(source_name) {
+            Ok(()) => Vec::new(),
+            Err(e) => e.problems,
+        };
+        if GuessKind::parse(&req.initial_guess).is_none() {
+            problems.push(Problem {
+                path: "initial_guess".into(),
+                message: format!("\"{}\" is not one of si, bi, vi, ci, cr", req.initial_guess),
+            });
+        }
+        if !(NODES_RANGE.0..=NODES_RANGE.1).contains(&req.nodes) {
+            problems.push(Problem {
+                path: "nodes".into(),
+                message: format!(
+                    "{} LG points per interval is outside [{}, {}]",
+                    req.nodes, NODES_RANGE.0, NODES_RANGE.1
+                ),
+            });
+        }
+        if problems.is_empty() {
+            Ok(req)
+        } else {
+            Err(InputError {
+                source_name: source_name.into(),
+                problems,
+            })
+        }
+    }
+
+    pub fn guess_kind(&self) -> GuessKind {
+        GuessKind::parse(&self.initial_guess).unwrap_or(GuessKind::Ci)
+    }
+}
+
+/// Time series with named columns.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Series {
+    pub t_s: Vec<f64>,
+    pub state: Vec<Vec<f64>>,
+    pub control: Vec<Vec<f64>>,
+}
+
+impl From<&Trajectory> for Series {
+    fn from(t: &Trajectory) -> Self {
+        Series {
+            t_s: t.t.clone(),
+            state: t.x.clone(),
+            control: t.u.clone(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VerificationOutput {
+    /// Distance of the integrated end point from the target (adaptive Runge–Kutta with the
+    /// solution's interpolated controls, from the initial state).
+    pub final_position_error_m: f64,
+    pub final_speed_error_mps: f64,
+    pub final_course_error_deg: f64,
+    /// Worst excursion of a state beyond its bound on the dense grid (its unit: m, m/s, rad).
+    pub max_bound_violation: f64,
+    pub max_bound_violation_state: &'static str,
+    /// Worst overshoot of the interpolated controls between nodes.
+    pub max_control_overshoot: f64,
+    pub max_control_overshoot_control: &'static str,
+    /// Smallest true clearance from any dome on the dense grid; null without obstacles.
+    pub min_obstacle_clearance_m: Option<f64>,
+}
+
+/// The LEG output document.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LegOutput {
+    pub status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    pub t_f_s: f64,
+    /// SQP iterations (QPs solved).
+    pub iterations: usize,
+    pub solve_ms: f64,
+    pub initial_guess: &'static str,
+    /// Duration of the initial guess and length of the path it follows.
+    pub guess_duration_s: f64,
+    pub guess_length_m: f64,
+    pub mesh: String,
+    pub state_names: [&'static str; 8],
+    pub control_names: [&'static str; 3],
+    pub nodes: Series,
+    pub samples: Series,
+    pub verification: VerificationOutput,
+}
+
+pub fn status_name(s: &SolveStatus) -> &'static str {
+    match s {
+        SolveStatus::Converged => "converged",
+        SolveStatus::IterationLimit => "iteration_limit",
+        SolveStatus::Infeasible { .. } => "infeasible",
+    }
+}
+
+fn to_gpm_guess(g: &TimedGuess) -> InitialGuess {
+    InitialGuess {
+        t_s: g.t_s.clone(),
+        states: g.states.clone(),
+        controls: None,
+    }
+}
+
+/// A solved leg with the guess it started from.
+pub struct LegRun {
+    pub guess: TimedGuess,
+    pub solution: LegSolution,
+    pub solve_ms: f64,
+}
+
+/// Solves one leg from the guess of `kind` (the CBC path `cbc` is reused for CI/CR when given).
+pub fn solve_leg_from(
+    kind: GuessKind,
+    from: &StateRad,
+    to: &StateRad,
+    obstacles: &[Obstacle],
+    aircraft: &Aircraft,
+    cbc: Option<&PlannedPath>,
+    opts: &LegOptions,
+) -> Result<LegRun, uavmp_paths::NoPath> {
+    let t0 = Instant::now();
+    let guess = build(kind, from, to, obstacles, aircraft, cbc)?;
+    let solution = solve_leg(aircraft, from, to, obstacles, &to_gpm_guess(&guess), opts);
+    Ok(LegRun {
+        guess,
+        solution,
+        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+impl LegRun {
+    pub fn output(&self) -> LegOutput {
+        let s = &self.solution;
+        let v = &s.verification;
+        LegOutput {
+            status: status_name(&s.gpm.status),
+            reason: match &s.gpm.status {
+                SolveStatus::Infeasible { reason } => Some(reason.clone()),
+                SolveStatus::IterationLimit => {
+                    Some("the SQP iteration limit was reached before convergence".into())
+                }
+                SolveStatus::Converged => None,
+            },
+            t_f_s: s.gpm.t_f,
+            iterations: s.gpm.stats.qps,
+            solve_ms: self.solve_ms,
+            initial_guess: self.guess.kind.name(),
+            guess_duration_s: self.guess.duration_s(),
+            guess_length_m: self.guess.length_m,
+            mesh: format!(
+                "{} intervals × {} LG points",
+                s.gpm.intervals.len(),
+                s.gpm.intervals.first().map_or(0, |i| i.u.len())
+            ),
+            state_names: STATE_NAMES,
+            control_names: CONTROL_NAMES,
+            nodes: Series::from(&s.gpm.nodes()),
+            samples: Series::from(&s.gpm.resample(1.0)),
+            verification: VerificationOutput {
+                final_position_error_m: v.end_position_error_m,
+                final_speed_error_mps: v.end_speed_error_mps,
+                final_course_error_deg: v.end_course_error_rad.to_degrees(),
+                max_bound_violation: v.worst_state_bound_violation.1,
+                max_bound_violation_state: v.worst_state_bound_violation.0,
+                max_control_overshoot: v.worst_control_overshoot.1,
+                max_control_overshoot_control: v.worst_control_overshoot.0,
+                min_obstacle_clearance_m: v
+                    .min_obstacle_clearance_m
+                    .is_finite()
+                    .then_some(v.min_obstacle_clearance_m),
+            },
+        }
+    }
+}
+
+/// Runs a LEG request: the leg of `uavmp leg`.
+pub fn run_leg_request(req: &LegRequest) -> Result<LegOutput, uavmp_paths::NoPath> {
+    let ac = req.aircraft.apply(&Aircraft::default());
+    let opts = LegOptions {
+        points_per_interval: req.nodes,
+        ..LegOptions::default()
+    };
+    let run = solve_leg_from(
+        req.guess_kind(),
+        &req.from.to_rad(),
+        &req.to.to_rad(),
+        &req.obstacles,
+        &ac,
+        None,
+        &opts,
+    )?;
+    Ok(run.output())
+}
+
+/// The samples of a leg as CSV: `t_s`, the state columns, the control columns.
+pub fn samples_csv(out: &LegOutput) -> String {
+    let mut s = String::from("t_s");
+    for n in out.state_names.iter().chain(out.control_names.iter()) {
+        s.push(',');
+        s.push_str(n);
+    }
+    s.push('\n');
+    for (i, t) in out.samples.t_s.iter().enumerate() {
+        s.push_str(&format!("{t}"));
+        for v in out.samples.state[i]
+            .iter()
+            .chain(out.samples.control[i].iter())
+        {
+            s.push_str(&format!(",{v}"));
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,11 @@
+//! The three stages of uavmp composed in one process: the mission's edge graph (stage 1),
+//! its assignment through a PROBLEM document (stage 2), each leg's GPM trajectory from its
+//! initial guess (stage 3), and the documents the CLI and the services print.
+
+pub mod assignment;
+pub mod legs;
+pub mod plan;
+
+pub use assignment::{article_table4, assign, evaluate_routes, problem_document};
+pub use legs::{LegOutput, LegRequest, run_leg_request, samples_csv};
+pub use plan::{MissionResult, PlanOptions, plan_mission};
