@@ -167,8 +167,20 @@ pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Resul
     }
     println!("\nlegs (GPM from {}):", guess.name());
     println!(
-        "  {:>4} {:<20} {:>14} {:>9} {:>10} {:>5} {:>9} {:>10} {:>10}",
-        "UAV", "leg", "status", "t_f (s)", "CBC est.", "QPs", "solve ms", "end err m", "clear m"
+        "  {:>4} {:<20} {:>14} {:>9} {:>9} {:>6} {:>5} {:>9} {:>9} {:>8} {:>7} {:>6} {:>6}",
+        "UAV",
+        "leg",
+        "status",
+        "t_f (s)",
+        "CBC (s)",
+        "ratio",
+        "QPs",
+        "solve ms",
+        "end err m",
+        "clear m",
+        "dive m",
+        "V max",
+        "δ≥.99"
     );
     for l in &r.legs {
         let t = &l.trajectory;
@@ -189,6 +201,9 @@ pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Resul
             clear
         );
     }
+    println!(
+        "  ratio = CBC estimate / optimised t_f; dive = lowest altitude below the start; δ≥.99 = share of time at full throttle"
+    );
     if !r.all_legs_converged {
         println!(
             "  NOT ALL LEGS CONVERGED: those legs carry their CBC path as fallback in the result."

@@ -137,6 +137,16 @@ pub struct LegOutput {
     pub nodes: Series,
     pub samples: Series,
     pub verification: VerificationOutput,
+    /// The flight's character (the article's findings): dive, top speed, throttle, end speed.
+    pub flight: FlightSummary,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlightSummary {
+    pub dive_below_start_m: f64,
+    pub max_speed_mps: f64,
+    pub full_throttle_share: f64,
+    pub end_speed_mps: f64,
 }
 
 pub fn status_name(s: &SolveStatus) -> &'static str {
