@@ -233,6 +233,12 @@ impl LegRun {
                     .is_finite()
                     .then_some(v.min_obstacle_clearance_m),
             },
+            flight: FlightSummary {
+                dive_below_start_m: s.summary.min_altitude_below_start_m,
+                max_speed_mps: s.summary.max_speed_mps,
+                full_throttle_share: s.summary.full_throttle_share,
+                end_speed_mps: s.summary.end_speed_mps,
+            },
         }
     }
 }
