@@ -4,6 +4,7 @@
 
 pub mod bspline;
 pub mod cbc;
+pub mod classes;
 pub mod dubins;
 pub mod geom;
 pub mod horizontal;

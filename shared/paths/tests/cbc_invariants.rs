@@ -268,3 +268,21 @@ fn obstacles_in_the_middle_are_flown_around() {
     );
     assert!(infeasible <= n / 20, "{infeasible} of {n} infeasible");
 }
+
+#[test]
+fn random_legs_of_every_class_are_of_that_class() {
+    use uavmp_paths::classes::{LegClass, classify, random_legs};
+    let ac = Aircraft::default();
+    for class in LegClass::ALL {
+        let legs = random_legs(class, 5, 42, &ac);
+        assert_eq!(legs.len(), 5, "{}", class.name());
+        for l in &legs {
+            assert_eq!(classify(&l.cbc), class);
+            assert_eq!(l.cbc.avoids_obstacles, class.with_obstacles());
+            check_invariants(&l.cbc, &l.from, &l.to, &l.obstacles, &ac).unwrap();
+        }
+        // Same seed, same legs.
+        let again = random_legs(class, 5, 42, &ac);
+        assert!(legs.iter().zip(&again).all(|(a, b)| a.from == b.from && a.to == b.to));
+    }
+}

@@ -1,0 +1,132 @@
+//! Stage-3 benchmark by initial guess (`cargo bench -p uavmp-pipeline`): the article's legs
+//! and seeded random legs of the six scenario classes, each solved by GPM from SI, BI, VI,
+//! CI and CR. Prints per-leg solve time and QPs, convergence rates, the share of legs on
+//! which each guess reaches the best optimum found (the article's Figure 12) and the ratio
+//! of each guess's path length to the optimised trajectory's (Figure 11).
+//! `GUESS_BENCH_PER_CLASS` (default 5) sets the random legs per class, `GUESS_BENCH_ONLY`
+//! = "paper" or "random" one part.
+
+use std::collections::BTreeMap;
+use uavmp_gpm::LegOptions;
+use uavmp_model::{PAPER_MISSION_JSON, parse_mission};
+use uavmp_paths::classes::{LegClass, random_legs};
+use uavmp_paths::guess::GuessKind;
+use uavmp_paths::mission_graph;
+use uavmp_pipeline::assignment::assign;
+use uavmp_pipeline::legs::{LegRun, solve_leg_from};
+use uavmp_pipeline::plan::legs_of;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Length flown by the verified (integrated) trajectory.
+fn flown_length(run: &LegRun) -> f64 {
+    let d = &run.solution.verification.dense;
+    d.x.windows(2)
+        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
+        .sum()
+}
+
+struct Row {
+    class: String,
+    kind: GuessKind,
+    converged: bool,
+    t_f: f64,
+    qps: usize,
+    ms: f64,
+    err_m: f64,
+    ratio: f64,
+}
+
+fn main() {
+    let only = std::env::var("GUESS_BENCH_ONLY").unwrap_or_default();
+    let per_class: usize = std::env::var("GUESS_BENCH_PER_CLASS").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
+    let opts = LegOptions::default();
+    let mut rows: Vec<(usize, Row)> = Vec::new();
+    let mut leg_id = 0;
+    if only.is_empty() || only == "paper" {
+        let m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
+        let edges = mission_graph(&m);
+        let a = assign(&m, &edges, 1.0, 1).unwrap();
+        println!("article mission legs (our assignment), GPM from each guess:");
+        println!("{:<22} {:>5} {:>15} {:>9} {:>5} {:>9} {:>9} {:>7}", "leg", "guess", "status", "t_f s", "QPs", "solve ms", "end err", "ratio");
+        for (uav, _, from, to) in legs_of(&m, &a) {
+            let e = edges.iter().find(|e| e.spec.from == from && e.spec.to == to).unwrap();
+            let ac = m.aircraft_type(&e.spec.aircraft);
+            for kind in GuessKind::ALL {
+                let run = solve_leg_from(kind, &e.spec.from_state, &e.spec.to_state, &m.obstacles, &ac, e.result.as_ref().ok(), &opts).unwrap();
+                let out = run.output();
+                let ratio = run.guess.length_m / flown_length(&run);
+                println!(
+                    "{:<22} {:>5} {:>15} {:>9.3} {:>5} {:>9.0} {:>9.2} {:>7.3}",
+                    format!("UAV{uav} {from}→{to}"), kind.name(), out.status, out.t_f_s, out.iterations, out.solve_ms,
+                    out.verification.final_position_error_m, ratio
+                );
+                rows.push((leg_id, Row { class: "paper".into(), kind, converged: out.status == "converged", t_f: out.t_f_s, qps: out.iterations, ms: out.solve_ms, err_m: out.verification.final_position_error_m, ratio }));
+            }
+            leg_id += 1;
+        }
+    }
+    if only.is_empty() || only == "random" {
+        let ac = uavmp_model::Aircraft::default();
+        println!("\nrandom legs, {per_class} per class (seed 1):");
+        for class in LegClass::ALL {
+            for leg in random_legs(class, per_class, 1, &ac) {
+                for kind in GuessKind::ALL {
+                    let run = solve_leg_from(kind, &leg.from, &leg.to, &leg.obstacles, &ac, Some(&leg.cbc), &opts).unwrap();
+                    let out = run.output();
+                    let ratio = run.guess.length_m / flown_length(&run);
+                    rows.push((leg_id, Row { class: class.name().into(), kind, converged: out.status == "converged", t_f: out.t_f_s, qps: out.iterations, ms: out.solve_ms, err_m: out.verification.final_position_error_m, ratio }));
+                }
+                leg_id += 1;
+                eprint!(".");
+            }
+        }
+        eprintln!();
+    }
+    // Best optimum per leg over the guesses that converged.
+    let mut best: BTreeMap<usize, f64> = BTreeMap::new();
+    for (id, r) in &rows {
+        if r.converged {
+            let b = best.entry(*id).or_insert(f64::INFINITY);
+            *b = b.min(r.t_f);
+        }
+    }
+    println!("\nper class and guess: converged, reached best (t_f within 0.1 s of the best found), median solve ms, median QPs, median end error m, median guess/flown length");
+    println!("{:<6} {:>5} {:>11} {:>11} {:>9} {:>6} {:>9} {:>7}", "class", "guess", "converged", "best", "solve ms", "QPs", "end err", "ratio");
+    let classes: Vec<String> = {
+        let mut c: Vec<String> = rows.iter().map(|(_, r)| r.class.clone()).collect();
+        c.dedup();
+        c
+    };
+    for class in &classes {
+        for kind in GuessKind::ALL {
+            let sel: Vec<&(usize, Row)> = rows.iter().filter(|(_, r)| &r.class == class && r.kind == kind).collect();
+            let n = sel.len();
+            let conv = sel.iter().filter(|(_, r)| r.converged).count();
+            let at_best = sel.iter().filter(|(id, r)| r.converged && best.get(id).is_some_and(|b| r.t_f <= b + 0.1)).count();
+            println!(
+                "{:<6} {:>5} {:>5}/{:<5} {:>5}/{:<5} {:>9.0} {:>6.0} {:>9.2} {:>7.3}",
+                class, kind.name(), conv, n, at_best, n,
+                median(sel.iter().map(|(_, r)| r.ms).collect()),
+                median(sel.iter().map(|(_, r)| r.qps as f64).collect()),
+                median(sel.iter().filter(|(_, r)| r.converged).map(|(_, r)| r.err_m).collect()),
+                median(sel.iter().map(|(_, r)| r.ratio).collect()),
+            );
+        }
+    }
+    let ci: Vec<&Row> = rows.iter().map(|(_, r)| r).filter(|r| r.kind == GuessKind::Ci).collect();
+    let ci_random: Vec<&&Row> = ci.iter().filter(|r| r.class != "paper").collect();
+    println!(
+        "\nCI overall: median solve {:.0} ms per leg, median end error {:.2} m, converged on {}/{} random legs",
+        median(ci.iter().map(|r| r.ms).collect()),
+        median(ci.iter().filter(|r| r.converged).map(|r| r.err_m).collect()),
+        ci_random.iter().filter(|r| r.converged).count(),
+        ci_random.len()
+    );
+}
