@@ -21,7 +21,14 @@ pub enum LegClass {
 }
 
 impl LegClass {
-    pub const ALL: [LegClass; 6] = [LegClass::Bano, LegClass::Oono, LegClass::Tono, LegClass::Bawo, LegClass::Oowo, LegClass::Towo];
+    pub const ALL: [LegClass; 6] = [
+        LegClass::Bano,
+        LegClass::Oono,
+        LegClass::Tono,
+        LegClass::Bawo,
+        LegClass::Oowo,
+        LegClass::Towo,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -103,14 +110,24 @@ pub fn random_legs(class: LegClass, n: usize, seed: u64, ac: &Aircraft) -> Vec<R
                 z_m: 0.0,
                 radius_m: rng.random_range(4500.0..6000.0),
             };
-            if o.clearance([from.x, from.y, from.h]) < 1000.0 || o.clearance([to.x, to.y, to.h]) < 1000.0 {
+            if o.clearance([from.x, from.y, from.h]) < 1000.0
+                || o.clearance([to.x, to.y, to.h]) < 1000.0
+            {
                 continue;
             }
             obstacles.push(o);
         }
-        let Ok(cbc) = plan(&from, &to, &obstacles, ac) else { continue };
+        let Ok(cbc) = plan(&from, &to, &obstacles, ac) else {
+            continue;
+        };
         if classify(&cbc) == class {
-            out.push(RandomLeg { class, from, to, obstacles, cbc });
+            out.push(RandomLeg {
+                class,
+                from,
+                to,
+                obstacles,
+                cbc,
+            });
         }
     }
     out

@@ -92,14 +92,13 @@ struct Rows {
 
 impl Rows {
     /// Adds the row `s = b − a·z` (so `a·z ≤ b` in a non-negative block).
+    /// Zero coefficients are kept: the sparsity pattern must not depend on the values.
     fn push(&mut self, b: f64, a: &[(usize, f64)]) {
         let r = self.b.len();
         for &(j, v) in a {
-            if v != 0.0 {
-                self.i.push(r);
-                self.j.push(j);
-                self.v.push(v);
-            }
+            self.i.push(r);
+            self.j.push(j);
+            self.v.push(v);
         }
         self.b.push(b);
     }
@@ -242,14 +241,36 @@ pub fn avoid(
         .tol_gap_rel(1e-6)
         .tol_feas(1e-7)
         .iterative_refinement_max_iter(3)
+        .presolve_enable(false)
         .build()
         .ok()?;
     let penalty = 100.0;
     let mut prev_len = f64::INFINITY;
     let mut prev_sigma = f64::INFINITY;
     let mut feasible = false;
+    // The clearance rows (disc, sample) are fixed while the problem is reused, so that its
+    // sparsity pattern holds and Clarabel's data can be updated in place (no new symbolic
+    // factorisation); they are chosen again, with a new problem, when a sample outside the
+    // set comes near a disc.
+    let near_pairs = |pts: &[[f64; 2]]| -> Vec<(usize, usize)> {
+        let mut v = Vec::new();
+        for (kd, c) in discs_s.iter().enumerate() {
+            for (i, p) in pts.iter().enumerate() {
+                if dist(*p, c.centre) <= 2.0 * c.radius + 0.1 {
+                    v.push((kd, i));
+                }
+            }
+        }
+        v
+    };
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let mut solver: Option<DefaultSolver> = None;
+    let mut solver_reset = false;
     for iteration in 0..settings.max_iterations {
         let p_now: Vec<[f64; 2]> = pos.iter().map(|e| e.value(&z)).collect();
+        if solver.is_none() {
+            pairs = near_pairs(&p_now);
+        }
         let v_now: Vec<[f64; 2]> = vel.iter().map(|e| e.value(&z)).collect();
         let len_now: f64 = p_now.windows(2).map(|w| dist(w[0], w[1])).sum();
         let v_ref = 0.8 * len_now / spans as f64;
@@ -261,28 +282,24 @@ pub fn avoid(
         for k in 0..discs_s.len() {
             lin.push(0.0, &[(i_sigma + k, -1.0)]);
         }
-        // Clearance: n·(p − c) + σ ≥ ρ, n the outward normal at the current point; only
-        // for samples that are near the disc now (the others are checked after the solve).
-        for (kd, c) in discs_s.iter().enumerate() {
-            for i in 0..m {
-                let v = [p_now[i][0] - c.centre[0], p_now[i][1] - c.centre[1]];
-                let l = v[0].hypot(v[1]);
-                if l > 2.0 * c.radius + 0.1 {
-                    continue;
-                }
-                let n = if l > 1e-12 {
-                    [v[0] / l, v[1] / l]
-                } else {
-                    chord_normal
-                };
-                let (c0, mut terms) = pos[i].dot(n);
-                terms.push((i_sigma + kd, 1.0));
-                // g = c0 + terms·z − n·c − ρ ≥ 0
-                lin.push_expr(
-                    c0 - (n[0] * c.centre[0] + n[1] * c.centre[1]) - c.radius,
-                    &terms,
-                );
-            }
+        // Clearance: n·(p − c) + σ ≥ ρ, n the outward normal at the current point, for the
+        // (disc, sample) pairs near each other (the others are checked after the solve).
+        for &(kd, i) in &pairs {
+            let c = &discs_s[kd];
+            let v = [p_now[i][0] - c.centre[0], p_now[i][1] - c.centre[1]];
+            let l = v[0].hypot(v[1]);
+            let n = if l > 1e-12 {
+                [v[0] / l, v[1] / l]
+            } else {
+                chord_normal
+            };
+            let (c0, mut terms) = pos[i].dot(n);
+            terms.push((i_sigma + kd, 1.0));
+            // g = c0 + terms·z − n·c − ρ ≥ 0
+            lin.push_expr(
+                c0 - (n[0] * c.centre[0] + n[1] * c.centre[1]) - c.radius,
+                &terms,
+            );
         }
         // Speed: t·p' ≥ v_ref, t the current unit tangent.
         for i in 0..m {
@@ -317,34 +334,45 @@ pub fn avoid(
             rows.push_expr(cy, &ty);
             cones.push(SupportedConeT::SecondOrderConeT(3));
         }
-        let mut q = vec![0.0; n_var];
-        for qi in q.iter_mut().skip(i_tau).take(m - 1) {
-            *qi = 1.0;
-        }
-        for qi in q.iter_mut().skip(i_sigma) {
-            *qi = penalty;
-        }
         let n_rows = rows.b.len();
         let a = CscMatrix::new_from_triplets(n_rows, n_var, rows.i, rows.j, rows.v);
-        let p = CscMatrix::zeros((n_var, n_var));
-        let mut solver =
-            DefaultSolver::new(&p, &q, &a, &rows.b, &cones, solver_settings.clone()).ok()?;
-        solver.solve();
-        match solver.solution.status {
+        let reused = match solver.as_mut() {
+            Some(sv) => sv.update_A(&a.nzval).is_ok() && sv.update_b(&rows.b).is_ok(),
+            None => false,
+        };
+        if !reused {
+            let mut q = vec![0.0; n_var];
+            for qi in q.iter_mut().skip(i_tau).take(m - 1) {
+                *qi = 1.0;
+            }
+            for qi in q.iter_mut().skip(i_sigma) {
+                *qi = penalty;
+            }
+            let p = CscMatrix::zeros((n_var, n_var));
+            solver = Some(
+                DefaultSolver::new(&p, &q, &a, &rows.b, &cones, solver_settings.clone()).ok()?,
+            );
+        }
+        let sv = solver.as_mut().expect("set above");
+        sv.solve();
+        match sv.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {}
             _ => return None,
         }
-        z.copy_from_slice(&solver.solution.x);
+        z.copy_from_slice(&sv.solution.x);
         let sigma_max = z[i_sigma..].iter().fold(0.0f64, |a, &b| a.max(b));
         let len: f64 = z[i_tau..i_sigma].iter().sum();
         let converged = (prev_len - len).abs() <= settings.length_tolerance * len;
         prev_len = len;
-        let clear = pos.iter().all(|e| {
-            let p = e.value(&z);
+        let p_new: Vec<[f64; 2]> = pos.iter().map(|e| e.value(&z)).collect();
+        let clear = p_new.iter().all(|p| {
             discs_s
                 .iter()
-                .all(|c| dist(p, c.centre) >= c.radius * (1.0 - 1e-9))
+                .all(|c| dist(*p, c.centre) >= c.radius * (1.0 - 1e-9))
         });
+        if near_pairs(&p_new).iter().any(|pr| !pairs.contains(pr)) {
+            solver_reset = true;
+        }
         feasible = sigma_max <= 1e-7 && clear;
         if feasible && converged {
             break;
@@ -354,6 +382,10 @@ pub fn avoid(
             return None;
         }
         prev_sigma = sigma_max;
+        if solver_reset {
+            solver = None;
+            solver_reset = false;
+        }
     }
     if !feasible {
         return None;

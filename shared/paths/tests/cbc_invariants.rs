@@ -283,6 +283,10 @@ fn random_legs_of_every_class_are_of_that_class() {
         }
         // Same seed, same legs.
         let again = random_legs(class, 5, 42, &ac);
-        assert!(legs.iter().zip(&again).all(|(a, b)| a.from == b.from && a.to == b.to));
+        assert!(
+            legs.iter()
+                .zip(&again)
+                .all(|(a, b)| a.from == b.from && a.to == b.to)
+        );
     }
 }
