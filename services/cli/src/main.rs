@@ -2,6 +2,7 @@
 //! libraries; input problems exit with code 2 and a message naming the field.
 
 mod commands;
+mod experiment;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -50,6 +51,11 @@ enum Command {
     Assign { problem: PathBuf },
     /// Stage 3 for one leg: `{"from", "to", "obstacles", "aircraft", "initial_guess", "nodes"}`.
     Leg { request: PathBuf },
+    /// The article's experiments with tables and figures.
+    Experiment {
+        #[command(subcommand)]
+        which: experiment::ExperimentCmd,
+    },
 }
 
 fn main() -> ExitCode {
@@ -69,6 +75,7 @@ fn main() -> ExitCode {
         Command::Path { request } => commands::path(&request),
         Command::Assign { problem } => commands::assign(&problem),
         Command::Leg { request } => commands::leg(&request),
+        Command::Experiment { which } => experiment::run(which),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

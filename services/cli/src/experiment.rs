@@ -1,0 +1,120 @@
+//! `uavmp experiment paper|random`: the article's experiments, with a progress line on
+//! stderr and a summary of what was written.
+
+use anyhow::{Result, bail};
+use clap::Subcommand;
+use std::path::PathBuf;
+use std::time::Instant;
+use uavmp_experiments::{RandomOptions, run_paper, run_random};
+use uavmp_model::InputError;
+use uavmp_paths::guess::GuessKind;
+
+#[derive(Subcommand)]
+pub enum ExperimentCmd {
+    /// The article's section 6.2: its scenario, Table 4, Figures 8–10.
+    Paper {
+        #[arg(long, default_value = "out/experiment-paper")]
+        out: PathBuf,
+    },
+    /// The article's section 6.3: random legs of the six classes, Table 5, Figures 11–12.
+    /// Interrupt at any time; the same command resumes.
+    Random {
+        /// Random legs per scenario class.
+        #[arg(long, default_value_t = 200)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "out/experiment-random")]
+        out: PathBuf,
+        /// Initial guesses to compare, comma-separated.
+        #[arg(long, default_value = "si,bi,vi,ci,cr")]
+        guesses: String,
+        /// Random missions (3–7 UAVs, 10–34 targets) timed through stages 1 and 2.
+        #[arg(long, default_value_t = 5)]
+        missions: usize,
+    },
+}
+
+/// A progress bar on stderr: done/total, rate and time left.
+fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
+    let start = Instant::now();
+    move |done: usize, total: usize| {
+        let width = 30;
+        let filled = if total == 0 {
+            width
+        } else {
+            done * width / total
+        };
+        let el = start.elapsed().as_secs_f64();
+        let eta = if done > 0 {
+            el / done as f64 * (total - done) as f64
+        } else {
+            f64::NAN
+        };
+        eprint!(
+            "\r{what} [{}{}] {done}/{total}  {:.0} s elapsed, ~{:.0} s left   ",
+            "#".repeat(filled),
+            ".".repeat(width - filled),
+            el,
+            eta
+        );
+        if done == total {
+            eprintln!();
+        }
+    }
+}
+
+pub fn run(cmd: ExperimentCmd) -> Result<()> {
+    match cmd {
+        ExperimentCmd::Paper { out } => {
+            let r = run_paper(&out, &progress_bar("GPM legs"))?;
+            println!(
+                "our assignment: F = {:.1} s; the article's Table 4 under our costs: F = {}",
+                r.our_objective,
+                r.article_objective
+                    .map_or("infeasible".into(), |f| format!("{f:.1} s"))
+            );
+            println!("all legs converged: {}", r.all_legs_converged);
+            for f in &r.files {
+                println!("wrote {}", f.display());
+            }
+        }
+        ExperimentCmd::Random {
+            samples,
+            seed,
+            out,
+            guesses,
+            missions,
+        } => {
+            let mut kinds = Vec::new();
+            for g in guesses.split(',').map(str::trim).filter(|g| !g.is_empty()) {
+                match GuessKind::parse(g) {
+                    Some(k) => kinds.push(k),
+                    None => bail!(InputError::single(
+                        "--guesses",
+                        "",
+                        format!("\"{g}\" is not one of si, bi, vi, ci, cr")
+                    )),
+                }
+            }
+            if samples == 0 {
+                bail!(InputError::single("--samples", "", "must be at least 1"));
+            }
+            let opts = RandomOptions {
+                samples_per_class: samples,
+                seed,
+                guesses: kinds,
+                missions,
+            };
+            let r = run_random(&out, &opts, &progress_bar("samples"))?;
+            println!(
+                "{} samples ({} from an earlier run, resumed)",
+                r.samples, r.resumed
+            );
+            for f in &r.files {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,524 @@
+//! The article's section 6.3: seeded random legs of the six scenario classes, each estimated
+//! by SI, BI, VI, CI (and CR, the CBC path without CI's fit) and optimised by GPM from each.
+//! One row per (leg, guess) is appended to `samples.csv` as it finishes, so a run can be
+//! interrupted and resumed; the tables (Table 5, Figures 11 and 12) are computed from that
+//! file alone. Random missions (3–7 UAVs, 10–34 targets) time stages 1 and 2.
+
+use crate::ExperimentError;
+use rayon::prelude::*;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+use uavmp_gpm::LegOptions;
+use uavmp_model::Aircraft;
+use uavmp_model::random::{RandomMissionSpec, random_mission};
+use uavmp_paths::classes::{LegClass, RandomLeg, random_legs};
+use uavmp_paths::guess::{GuessKind, build};
+use uavmp_paths::mission_graph;
+use uavmp_pipeline::assignment::assign;
+use uavmp_pipeline::legs::solve_leg_from;
+use uavmp_plot::{Figure, Line, Markers, PALETTE, Panel, Shape, write};
+
+#[derive(Debug, Clone)]
+pub struct RandomOptions {
+    pub samples_per_class: usize,
+    pub seed: u64,
+    pub guesses: Vec<GuessKind>,
+    /// Random missions timed through stages 1 and 2.
+    pub missions: usize,
+}
+
+impl Default for RandomOptions {
+    fn default() -> Self {
+        RandomOptions {
+            samples_per_class: 200,
+            seed: 1,
+            guesses: vec![
+                GuessKind::Si,
+                GuessKind::Bi,
+                GuessKind::Vi,
+                GuessKind::Ci,
+                GuessKind::Cr,
+            ],
+            missions: 5,
+        }
+    }
+}
+
+pub const SAMPLES_HEADER: &str =
+    "class,leg,guess,guess_ms,guess_length_m,status,t_f_s,qps,gpm_ms,end_error_m,flown_length_m";
+
+/// One row of `samples.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub class: String,
+    pub leg: usize,
+    pub guess: String,
+    pub guess_ms: f64,
+    pub guess_length_m: f64,
+    pub status: String,
+    pub t_f_s: f64,
+    pub qps: usize,
+    pub gpm_ms: f64,
+    pub end_error_m: f64,
+    pub flown_length_m: f64,
+}
+
+impl Sample {
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{},{:.4},{:.3},{},{:.9},{},{:.3},{:.4},{:.3}",
+            self.class,
+            self.leg,
+            self.guess,
+            self.guess_ms,
+            self.guess_length_m,
+            self.status,
+            self.t_f_s,
+            self.qps,
+            self.gpm_ms,
+            self.end_error_m,
+            self.flown_length_m
+        )
+    }
+
+    fn parse(line: &str) -> Option<Sample> {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 11 {
+            return None;
+        }
+        Some(Sample {
+            class: f[0].into(),
+            leg: f[1].parse().ok()?,
+            guess: f[2].into(),
+            guess_ms: f[3].parse().ok()?,
+            guess_length_m: f[4].parse().ok()?,
+            status: f[5].into(),
+            t_f_s: f[6].parse().ok()?,
+            qps: f[7].parse().ok()?,
+            gpm_ms: f[8].parse().ok()?,
+            end_error_m: f[9].parse().ok()?,
+            flown_length_m: f[10].parse().ok()?,
+        })
+    }
+
+    pub fn converged(&self) -> bool {
+        self.status == "converged"
+    }
+}
+
+/// Reads `samples.csv` (rows that do not parse — a line cut by an interruption — are skipped).
+pub fn read_samples(path: &Path) -> Result<Vec<Sample>, ExperimentError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
+    Ok(text.lines().skip(1).filter_map(Sample::parse).collect())
+}
+
+fn flown_length(d: &uavmp_gpm::Trajectory) -> f64 {
+    d.x.windows(2)
+        .map(|w| {
+            ((w[1][0] - w[0][0]).powi(2)
+                + (w[1][1] - w[0][1]).powi(2)
+                + (w[1][2] - w[0][2]).powi(2))
+            .sqrt()
+        })
+        .sum()
+}
+
+fn run_sample(
+    leg: &RandomLeg,
+    id: usize,
+    kind: GuessKind,
+    ac: &Aircraft,
+    opts: &LegOptions,
+) -> Sample {
+    // The guess is built from scratch (CI and CR plan their CBC path) so that its time is
+    // the method's whole cost, as in the article's Table 5.
+    let t0 = Instant::now();
+    let guess = build(kind, &leg.from, &leg.to, &leg.obstacles, ac, None);
+    let guess_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let class = leg.class.name().to_string();
+    let Ok(guess) = guess else {
+        return Sample {
+            class,
+            leg: id,
+            guess: kind.name().into(),
+            guess_ms,
+            guess_length_m: f64::NAN,
+            status: "no_guess".into(),
+            t_f_s: f64::NAN,
+            qps: 0,
+            gpm_ms: 0.0,
+            end_error_m: f64::NAN,
+            flown_length_m: f64::NAN,
+        };
+    };
+    let run = solve_leg_from(
+        kind,
+        &leg.from,
+        &leg.to,
+        &leg.obstacles,
+        ac,
+        Some(&leg.cbc),
+        opts,
+    )
+    .expect("the CBC path is given");
+    let out = run.output();
+    Sample {
+        class,
+        leg: id,
+        guess: kind.name().into(),
+        guess_ms,
+        guess_length_m: guess.length_m,
+        status: out.status.into(),
+        t_f_s: out.t_f_s,
+        qps: out.iterations,
+        gpm_ms: run.solve_ms,
+        end_error_m: out.verification.final_position_error_m,
+        flown_length_m: flown_length(&run.solution.verification.dense),
+    }
+}
+
+/// What the random experiment wrote.
+#[derive(Debug, Clone)]
+pub struct RandomReport {
+    pub files: Vec<PathBuf>,
+    pub samples: usize,
+    pub resumed: usize,
+}
+
+/// Runs (or resumes) the random study into `out`; `progress(done, total)` per sample.
+pub fn run_random(
+    out: &Path,
+    opts: &RandomOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<RandomReport, ExperimentError> {
+    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    let config = serde_json::json!({
+        "samples_per_class": opts.samples_per_class,
+        "seed": opts.seed,
+        "guesses": opts.guesses.iter().map(|g| g.name()).collect::<Vec<_>>(),
+        "missions": opts.missions,
+    });
+    let config_file = out.join("config.json");
+    if config_file.exists() {
+        let old = std::fs::read_to_string(&config_file)
+            .map_err(|e| ExperimentError::io(&config_file, e))?;
+        let old: serde_json::Value = serde_json::from_str(&old)
+            .map_err(|e| ExperimentError::Input(format!("{}: {e}", config_file.display())))?;
+        if old != config {
+            return Err(ExperimentError::Input(format!(
+                "{} holds a run with other settings ({old}); use another --out or the same settings to resume",
+                config_file.display()
+            )));
+        }
+    } else {
+        crate::write_text(&config_file, &config.to_string())?;
+    }
+    let samples_file = out.join("samples.csv");
+    let done_rows = read_samples(&samples_file)?;
+    let done: BTreeSet<(usize, String)> =
+        done_rows.iter().map(|s| (s.leg, s.guess.clone())).collect();
+    if !samples_file.exists() {
+        crate::write_text(&samples_file, &format!("{SAMPLES_HEADER}\n"))?;
+    } else {
+        // Cut a partial last line left by an interruption, so appends start on a new line.
+        let text = std::fs::read_to_string(&samples_file)
+            .map_err(|e| ExperimentError::io(&samples_file, e))?;
+        if !text.ends_with('\n') {
+            let keep = text.rfind('\n').map_or(0, |i| i + 1);
+            crate::write_text(&samples_file, &text[..keep])?;
+        }
+    }
+    let ac = Aircraft::default();
+    let mut jobs = Vec::new();
+    for (ci, class) in LegClass::ALL.iter().enumerate() {
+        for (k, leg) in random_legs(*class, opts.samples_per_class, opts.seed, &ac)
+            .into_iter()
+            .enumerate()
+        {
+            let id = ci * opts.samples_per_class + k;
+            for &g in &opts.guesses {
+                if !done.contains(&(id, g.name().to_string())) {
+                    jobs.push((id, leg.clone(), g));
+                }
+            }
+        }
+    }
+    let total = jobs.len() + done.len();
+    let file = Mutex::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&samples_file)
+            .map_err(|e| ExperimentError::io(&samples_file, e))?,
+    );
+    let finished = std::sync::atomic::AtomicUsize::new(done.len());
+    let leg_opts = LegOptions::default();
+    let write_err: Mutex<Option<ExperimentError>> = Mutex::new(None);
+    jobs.par_iter().for_each(|(id, leg, g)| {
+        let s = run_sample(leg, *id, *g, &ac, &leg_opts);
+        let mut f = file.lock().expect("no panics while holding the file");
+        if let Err(e) = writeln!(f, "{}", s.csv()).and_then(|_| f.flush()) {
+            *write_err.lock().expect("unpoisoned") = Some(ExperimentError::io(&samples_file, e));
+        }
+        drop(f);
+        progress(
+            finished.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1,
+            total,
+        );
+    });
+    if let Some(e) = write_err.into_inner().expect("unpoisoned") {
+        return Err(e);
+    }
+    let mut files = vec![config_file, samples_file.clone()];
+    files.extend(missions_table(out, opts)?);
+    files.extend(write_tables(out, &read_samples(&samples_file)?)?);
+    Ok(RandomReport {
+        files,
+        samples: total,
+        resumed: done.len(),
+    })
+}
+
+fn missions_table(out: &Path, opts: &RandomOptions) -> Result<Vec<PathBuf>, ExperimentError> {
+    let mut t = String::from(
+        "mission,uavs,targets,obstacles,edges,edges_ms,assign_ms,objective_s,proven_optimal\n",
+    );
+    for k in 0..opts.missions {
+        let uavs = 3 + (k * 4) / opts.missions.max(2).saturating_sub(1).max(1);
+        let targets = 10 + (k * 24) / opts.missions.max(2).saturating_sub(1).max(1);
+        let spec = RandomMissionSpec {
+            uavs: uavs.min(7),
+            targets: targets.min(34),
+            obstacles: targets.min(34) / 2,
+            seed: opts.seed + k as u64,
+        };
+        let m = random_mission(&spec);
+        let t0 = Instant::now();
+        let edges = mission_graph(&m);
+        let edges_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let t1 = Instant::now();
+        let a =
+            assign(&m, &edges, 1.0, opts.seed).map_err(|e| ExperimentError::Plan(e.to_string()))?;
+        let assign_ms = t1.elapsed().as_secs_f64() * 1e3;
+        writeln!(
+            t,
+            "{},{},{},{},{},{:.1},{:.1},{:.3},{}",
+            m.name,
+            m.uavs.len(),
+            m.targets.len(),
+            m.obstacles.len(),
+            edges.len(),
+            edges_ms,
+            assign_ms,
+            a.objective,
+            a.proven_optimal
+        )
+        .unwrap();
+    }
+    let f = out.join("missions.csv");
+    crate::write_text(&f, &t)?;
+    Ok(vec![f])
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// t_f within this of the best optimum found for a leg counts as reaching it (GPM-NOTES:
+/// solvers land up to 0.04 s apart on these flat optima).
+pub const BEST_TOLERANCE_S: f64 = 0.1;
+
+/// The three tables and two figures, from the samples alone.
+pub fn write_tables(out: &Path, samples: &[Sample]) -> Result<Vec<PathBuf>, ExperimentError> {
+    let guesses: Vec<String> = {
+        let mut g: Vec<String> = Vec::new();
+        for k in GuessKind::ALL {
+            if samples.iter().any(|s| s.guess == k.name()) {
+                g.push(k.name().to_string());
+            }
+        }
+        g
+    };
+    let classes: Vec<String> = LegClass::ALL
+        .iter()
+        .map(|c| c.name().to_string())
+        .filter(|c| samples.iter().any(|s| &s.class == c))
+        .collect();
+    let mut files = Vec::new();
+
+    // Table 5: computation time per path segment.
+    let mut t5 = String::from("method,mean_ms,median_ms,samples\n");
+    for g in &guesses {
+        let v: Vec<f64> = samples
+            .iter()
+            .filter(|s| &s.guess == g)
+            .map(|s| s.guess_ms)
+            .collect();
+        writeln!(
+            t5,
+            "{},{:.4},{:.4},{}",
+            g.to_uppercase(),
+            mean(&v),
+            median(&v),
+            v.len()
+        )
+        .unwrap();
+    }
+    let gpm_ci: Vec<f64> = samples
+        .iter()
+        .filter(|s| s.guess == "ci")
+        .map(|s| s.gpm_ms)
+        .collect();
+    writeln!(
+        t5,
+        "GPM from CI,{:.4},{:.4},{}",
+        mean(&gpm_ci),
+        median(&gpm_ci),
+        gpm_ci.len()
+    )
+    .unwrap();
+    let f = out.join("table5.csv");
+    crate::write_text(&f, &t5)?;
+    files.push(f);
+
+    // Best optimum per leg.
+    let mut best: BTreeMap<usize, f64> = BTreeMap::new();
+    for s in samples.iter().filter(|s| s.converged()) {
+        let b = best.entry(s.leg).or_insert(f64::INFINITY);
+        *b = b.min(s.t_f_s);
+    }
+    // Figure 11: estimated length / optimised length; Figure 12: share reaching the best.
+    let mut f11 = String::from("class,method,mean_ratio,median_ratio,legs\n");
+    let mut f12 = String::from("class,method,reached_best,legs,share,converged\n");
+    let mut ratio_lines: Vec<Line> = Vec::new();
+    let mut share_lines: Vec<Line> = Vec::new();
+    for (gi, g) in guesses.iter().enumerate() {
+        let mut rp = Vec::new();
+        let mut sp = Vec::new();
+        for (ci, c) in classes.iter().enumerate() {
+            let sel: Vec<&Sample> = samples
+                .iter()
+                .filter(|s| &s.class == c && &s.guess == g)
+                .collect();
+            let ratios: Vec<f64> = sel
+                .iter()
+                .filter(|s| s.converged() && s.flown_length_m > 0.0 && s.guess_length_m.is_finite())
+                .map(|s| s.guess_length_m / s.flown_length_m)
+                .collect();
+            let reached = sel
+                .iter()
+                .filter(|s| {
+                    s.converged()
+                        && best
+                            .get(&s.leg)
+                            .is_some_and(|b| s.t_f_s <= b + BEST_TOLERANCE_S)
+                })
+                .count();
+            let conv = sel.iter().filter(|s| s.converged()).count();
+            let share = if sel.is_empty() {
+                f64::NAN
+            } else {
+                reached as f64 / sel.len() as f64
+            };
+            writeln!(
+                f11,
+                "{c},{},{:.6},{:.6},{}",
+                g.to_uppercase(),
+                mean(&ratios),
+                median(&ratios),
+                ratios.len()
+            )
+            .unwrap();
+            writeln!(
+                f12,
+                "{c},{},{reached},{},{share:.6},{conv}",
+                g.to_uppercase(),
+                sel.len()
+            )
+            .unwrap();
+            rp.push((ci as f64, mean(&ratios)));
+            sp.push((ci as f64, share));
+        }
+        let colour = PALETTE[gi % PALETTE.len()];
+        ratio_lines.push(Line::new(rp, colour).label(g.to_uppercase()));
+        share_lines.push(Line::new(sp, colour).label(g.to_uppercase()));
+    }
+    for (name, text) in [("figure11.csv", &f11), ("figure12.csv", &f12)] {
+        let f = out.join(name);
+        crate::write_text(&f, text)?;
+        files.push(f);
+    }
+    let panel = |title: &str, y: &str, lines: Vec<Line>, y_range: Option<(f64, f64)>| {
+        let markers = lines
+            .iter()
+            .map(|l| Markers {
+                label: None,
+                colour: l.colour,
+                shape: Shape::Circle,
+                points: l.points.clone(),
+            })
+            .collect();
+        Panel {
+            title: title.into(),
+            x_label: "scenario class".into(),
+            y_label: y.into(),
+            lines,
+            markers,
+            x_categories: Some(classes.clone()),
+            y_range,
+            ..Panel::default()
+        }
+    };
+    for (stem, title, p) in [
+        (
+            "figure11-length-ratio",
+            "Figure 11: estimated length / optimised trajectory length",
+            panel("mean ratio per class", "ratio", ratio_lines, None),
+        ),
+        (
+            "figure12-reach-optimum",
+            "Figure 12: share of legs reaching the best optimum found",
+            panel("share per class", "share", share_lines, Some((0.0, 1.05))),
+        ),
+    ] {
+        let (svg, png) = write(
+            &Figure {
+                title: title.into(),
+                rows: 1,
+                cols: 1,
+                panels: vec![p],
+                width: 1000,
+                height: 650,
+            },
+            &out.join(stem),
+        )
+        .map_err(|e| ExperimentError::Plot(e.to_string()))?;
+        files.push(svg);
+        files.push(png);
+    }
+    Ok(files)
+}
