@@ -210,7 +210,7 @@ pub fn run_paper(
                 let c = &s.control[k];
                 let tt = t0 + t;
                 alt.push((tt, x[2]));
-                series[0].push((tt, x[5].to_degrees().rem_euclid(360.0)));
+                series[0].push((tt, uavmp_paths::geom::wrap_pi(x[5]).to_degrees()));
                 series[1].push((tt, x[4].to_degrees()));
                 series[2].push((tt, x[3]));
                 series[3].push((tt, x[6].to_degrees()));

@@ -21,7 +21,11 @@ fn csv(path: &Path) -> Vec<BTreeMap<String, String>> {
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
             assert_eq!(f.len(), header.len(), "{}: {l}", path.display());
-            header.iter().zip(f).map(|(h, v)| (h.to_string(), v.to_string())).collect()
+            header
+                .iter()
+                .zip(f)
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
         })
         .collect()
 }
@@ -40,7 +44,12 @@ fn num(r: &BTreeMap<String, String>, k: &str) -> f64 {
 #[test]
 fn random_study_at_a_tiny_size() {
     let out = dir("random");
-    let opts = RandomOptions { samples_per_class: 1, seed: 3, guesses: vec![GuessKind::Si, GuessKind::Ci], missions: 1 };
+    let opts = RandomOptions {
+        samples_per_class: 1,
+        seed: 3,
+        guesses: vec![GuessKind::Si, GuessKind::Ci],
+        missions: 1,
+    };
     let r = run_random(&out, &opts, &|_, _| {}).unwrap();
     assert_eq!(r.samples, 12);
     assert_eq!(r.resumed, 0);
@@ -57,12 +66,23 @@ fn random_study_at_a_tiny_size() {
     for row in &t5 {
         let method = &row["method"];
         let v: Vec<f64> = if method == "GPM from CI" {
-            samples.iter().filter(|s| s.guess == "ci").map(|s| s.gpm_ms).collect()
+            samples
+                .iter()
+                .filter(|s| s.guess == "ci")
+                .map(|s| s.gpm_ms)
+                .collect()
         } else {
-            samples.iter().filter(|s| s.guess.to_uppercase() == *method).map(|s| s.guess_ms).collect()
+            samples
+                .iter()
+                .filter(|s| s.guess.to_uppercase() == *method)
+                .map(|s| s.guess_ms)
+                .collect()
         };
         let mean = v.iter().sum::<f64>() / v.len() as f64;
-        assert!((num(row, "mean_ms") - mean).abs() <= 1e-3 * mean.max(1.0), "{method}");
+        assert!(
+            (num(row, "mean_ms") - mean).abs() <= 1e-3 * mean.max(1.0),
+            "{method}"
+        );
         assert_eq!(num(row, "samples") as usize, v.len());
     }
     // Figure 12 from the samples: the share of legs at the best optimum found.
@@ -72,8 +92,14 @@ fn random_study_at_a_tiny_size() {
         *b = b.min(s.t_f_s);
     }
     for row in csv(&out.join("figure12.csv")) {
-        let sel: Vec<_> = samples.iter().filter(|s| s.class == row["class"] && s.guess.to_uppercase() == row["method"]).collect();
-        let reached = sel.iter().filter(|s| s.converged() && s.t_f_s <= best[&s.leg] + 0.1).count();
+        let sel: Vec<_> = samples
+            .iter()
+            .filter(|s| s.class == row["class"] && s.guess.to_uppercase() == row["method"])
+            .collect();
+        let reached = sel
+            .iter()
+            .filter(|s| s.converged() && s.t_f_s <= best[&s.leg] + 0.1)
+            .count();
         assert_eq!(num(&row, "reached_best") as usize, reached);
         assert_eq!(num(&row, "legs") as usize, sel.len());
     }
@@ -81,7 +107,9 @@ fn random_study_at_a_tiny_size() {
     for row in csv(&out.join("figure11.csv")) {
         let ratios: Vec<f64> = samples
             .iter()
-            .filter(|s| s.class == row["class"] && s.guess.to_uppercase() == row["method"] && s.converged())
+            .filter(|s| {
+                s.class == row["class"] && s.guess.to_uppercase() == row["method"] && s.converged()
+            })
             .map(|s| s.guess_length_m / s.flown_length_m)
             .collect();
         if !ratios.is_empty() {
@@ -108,8 +136,14 @@ fn random_study_at_a_tiny_size() {
     assert_eq!(keys.len(), 12, "no sample lost or repeated");
     // Results are deterministic: the redone samples equal the first ones.
     for s in &again {
-        let first = samples.iter().find(|x| x.leg == s.leg && x.guess == s.guess).unwrap();
-        assert_eq!(first.t_f_s.to_bits() == s.t_f_s.to_bits() || (first.t_f_s - s.t_f_s).abs() < 1e-9, true);
+        let first = samples
+            .iter()
+            .find(|x| x.leg == s.leg && x.guess == s.guess)
+            .unwrap();
+        assert_eq!(
+            first.t_f_s.to_bits() == s.t_f_s.to_bits() || (first.t_f_s - s.t_f_s).abs() < 1e-9,
+            true
+        );
     }
     // Other settings in the same folder are refused.
     let other = RandomOptions { seed: 4, ..opts };
@@ -123,12 +157,24 @@ fn paper_experiment_writes_its_tables_and_figures() {
     assert!(r.all_legs_converged);
     assert!(r.our_objective <= r.article_objective.unwrap() + 1e-9);
     let t4 = csv(&out.join("table4.csv"));
-    let ours_f = t4.iter().find(|r| r["assignment"] == "ours" && r["uav"] == "F").unwrap();
+    let ours_f = t4
+        .iter()
+        .find(|r| r["assignment"] == "ours" && r["uav"] == "F")
+        .unwrap();
     assert!((num(ours_f, "cost_s") - r.our_objective).abs() < 1e-5);
-    assert_eq!(t4.iter().filter(|r| r["assignment"] == "article").count(), 6);
-    for stem in ["figure8-cbc-paths", "figure9-trajectories", "figure10-states"] {
+    assert_eq!(
+        t4.iter().filter(|r| r["assignment"] == "article").count(),
+        6
+    );
+    for stem in [
+        "figure8-cbc-paths",
+        "figure9-trajectories",
+        "figure10-states",
+    ] {
         assert_figure(&out.join(stem));
     }
-    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("paper-result.json")).unwrap()).unwrap();
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("paper-result.json")).unwrap())
+            .unwrap();
     assert_eq!(result["legs"].as_array().unwrap().len(), 8);
 }
