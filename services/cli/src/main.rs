@@ -2,6 +2,7 @@
 //! libraries; input problems exit with code 2 and a message naming the field.
 
 mod commands;
+mod remote;
 mod experiment;
 
 use clap::{Parser, Subcommand};
@@ -51,6 +52,32 @@ enum Command {
     Assign { problem: PathBuf },
     /// Stage 3 for one leg: `{"from", "to", "obstacles", "aircraft", "initial_guess", "nodes"}`.
     Leg { request: PathBuf },
+    /// Submit a mission to the planner stack over zenoh; prints its id.
+    Submit {
+        mission: PathBuf,
+        /// Show progress until the mission is done, then write its result.
+        #[arg(long)]
+        wait: bool,
+        /// Folder for the result with --wait.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        zenoh: remote::ZenohOpts,
+    },
+    /// State of a submitted mission: `{"state", "legs_done", "legs_total"}`.
+    Status {
+        id: String,
+        #[command(flatten)]
+        zenoh: remote::ZenohOpts,
+    },
+    /// Result of a finished mission (the JSON of `uavmp plan`); with --out, written as files.
+    Result {
+        id: String,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        zenoh: remote::ZenohOpts,
+    },
     /// The article's experiments with tables and figures.
     Experiment {
         #[command(subcommand)]
@@ -75,6 +102,14 @@ fn main() -> ExitCode {
         Command::Path { request } => commands::path(&request),
         Command::Assign { problem } => commands::assign(&problem),
         Command::Leg { request } => commands::leg(&request),
+        Command::Submit {
+            mission,
+            wait,
+            out,
+            zenoh,
+        } => remote::submit(&mission, wait, out.as_deref(), &zenoh),
+        Command::Status { id, zenoh } => remote::status(&id, &zenoh),
+        Command::Result { id, out, zenoh } => remote::result(&id, out.as_deref(), &zenoh),
         Command::Experiment { which } => experiment::run(which),
     };
     match result {

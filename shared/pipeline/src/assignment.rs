@@ -99,7 +99,7 @@ pub fn assign(
 }
 
 /// A given route set evaluated under our costs.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct RouteSetEvaluation {
     pub routes: Vec<(u32, Vec<u32>, Option<f64>)>,
     pub sum: Option<f64>,

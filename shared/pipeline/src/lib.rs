@@ -8,4 +8,7 @@ pub mod plan;
 
 pub use assignment::{article_table4, assign, evaluate_routes, problem_document};
 pub use legs::{LegOutput, LegRequest, run_leg_request, samples_csv};
-pub use plan::{MissionResult, PlanOptions, plan_mission};
+pub use plan::{
+    LegResult, MissionResult, PlanHead, PlanOptions, PlannedLeg, Timings, plan_head, plan_leg_edge,
+    plan_mission, solve_planned_leg,
+};

@@ -4,7 +4,7 @@
 use crate::assignment::{AssignError, RouteSetEvaluation, article_table4, assign, evaluate_routes};
 use crate::legs::{LegOutput, solve_leg_from};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use uavmp_assign::SolutionOutput;
 use uavmp_gpm::LegOptions;
@@ -47,7 +47,7 @@ pub struct LegResult {
     pub fallback_cbc_samples: Option<Vec<[f64; 3]>>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Timings {
     pub edges: f64,
     pub assignment: f64,
@@ -55,15 +55,16 @@ pub struct Timings {
     pub total: f64,
 }
 
-/// The mission result document.
-#[derive(Debug, Clone, Serialize)]
-pub struct MissionResult {
+/// The mission result document. `L` is the type of a leg: the planner processes assemble it
+/// from legs that arrive already encoded as JSON.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MissionResult<L = LegResult> {
     pub mission: String,
     pub assignment: SolutionOutput,
     /// For the article's mission: its own Table 4 assignment under our costs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub article_assignment: Option<RouteSetEvaluation>,
-    pub legs: Vec<LegResult>,
+    pub legs: Vec<L>,
     pub all_legs_converged: bool,
     pub timings_ms: Timings,
 }
@@ -96,10 +97,126 @@ pub fn legs_of(m: &Mission, a: &SolutionOutput) -> Vec<(u32, usize, Node, Node)>
     out
 }
 
-fn find_edge<'a>(edges: &'a [Edge], from: Node, to: Node, aircraft: &str) -> Option<&'a Edge> {
+fn find_edge(edges: &[Edge], from: Node, to: Node, aircraft: &str) -> Option<usize> {
     edges
         .iter()
-        .find(|e| e.spec.from == from && e.spec.to == to && e.spec.aircraft == aircraft)
+        .position(|e| e.spec.from == from && e.spec.to == to && e.spec.aircraft == aircraft)
+}
+
+/// Stages 1 and 2 of a mission: its graph, its assignment and the legs to fly, each with the
+/// index of its edge in `edges`. The planner processes run this step in the coordinator and
+/// hand the legs to workers one at a time.
+#[derive(Debug, Clone)]
+pub struct PlanHead {
+    pub edges: Vec<Edge>,
+    pub assignment: SolutionOutput,
+    pub article_assignment: Option<RouteSetEvaluation>,
+    pub legs: Vec<PlannedLeg>,
+    pub t_edges_ms: f64,
+    pub t_assign_ms: f64,
+}
+
+/// One leg of an assignment, before its trajectory is solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedLeg {
+    pub uav: u32,
+    /// Position of the leg in the UAV's route, from 0.
+    pub index: usize,
+    pub from: Node,
+    pub to: Node,
+    /// Index of the leg's edge in [`PlanHead::edges`].
+    pub edge: usize,
+}
+
+/// Edge graph, assignment and legs of a mission (the first half of [`plan_mission`]).
+pub fn plan_head(m: &Mission, opts: &PlanOptions) -> Result<PlanHead, PlanError> {
+    let t0 = Instant::now();
+    let edges = mission_graph(m);
+    let t_edges_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t1 = Instant::now();
+    let assignment = assign(m, &edges, opts.assign_time_limit_s, opts.seed)?;
+    let t_assign_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let article_assignment =
+        (m.name == "paper-3uav-5tgt").then(|| evaluate_routes(m, &edges, &article_table4()));
+    let jobs = legs_of(m, &assignment);
+    let mut legs = Vec::with_capacity(jobs.len());
+    for (uav, index, from, to) in jobs {
+        let u = m
+            .uavs
+            .iter()
+            .find(|u| u.id == uav)
+            .expect("legs come from the mission's UAVs");
+        let edge = find_edge(&edges, from, to, &u.aircraft)
+            .filter(|&k| edges[k].result.is_ok())
+            .ok_or(PlanError::MissingEdge {
+                uav,
+                from: from.to_string(),
+                to: to.to_string(),
+            })?;
+        legs.push(PlannedLeg {
+            uav,
+            index,
+            from,
+            to,
+            edge,
+        });
+    }
+    Ok(PlanHead {
+        edges,
+        assignment,
+        article_assignment,
+        legs,
+        t_edges_ms,
+        t_assign_ms,
+    })
+}
+
+/// Plans the one edge `from → to` of UAV `uav`'s aircraft type, as the mission's graph does
+/// (a worker that holds only the mission rebuilds its leg's CBC path with it).
+pub fn plan_leg_edge(m: &Mission, uav: u32, from: Node, to: Node) -> Option<Edge> {
+    let u = m.uavs.iter().find(|u| u.id == uav)?;
+    let spec = uavmp_paths::edge_specs(m)
+        .into_iter()
+        .find(|s| s.from == from && s.to == to && s.aircraft == u.aircraft)?;
+    Some(uavmp_paths::graph::plan_edge(
+        &spec,
+        &m.obstacles,
+        &m.aircraft_type(&spec.aircraft),
+    ))
+}
+
+/// Solves one leg (stage 3) on its planned edge: the trajectory from the guess of
+/// `opts.guess`, and the CBC samples as fallback when it does not converge.
+pub fn solve_planned_leg(
+    m: &Mission,
+    uav: u32,
+    index: usize,
+    edge: &Edge,
+    opts: &PlanOptions,
+) -> LegResult {
+    let ac = m.aircraft_type(&edge.spec.aircraft);
+    let cbc = edge.result.as_ref().ok();
+    let run = solve_leg_from(
+        opts.guess,
+        &edge.spec.from_state,
+        &edge.spec.to_state,
+        &m.obstacles,
+        &ac,
+        cbc,
+        &opts.leg,
+    )
+    .expect("the CBC path exists, so every guess can be built");
+    let trajectory = run.output();
+    let converged = trajectory.status == "converged";
+    LegResult {
+        uav,
+        index,
+        from: edge.spec.from.to_string(),
+        to: edge.spec.to.to_string(),
+        estimate_s: edge.cost_s().unwrap_or(f64::NAN),
+        trajectory,
+        fallback_cbc_samples: (!converged).then(|| edge.record().samples),
+    }
 }
 
 /// Plans a mission; `progress(done, total)` is called as legs finish.
@@ -109,73 +226,31 @@ pub fn plan_mission(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<MissionResult, PlanError> {
     let t0 = Instant::now();
-    let edges = mission_graph(m);
-    let t_edges = t0.elapsed().as_secs_f64() * 1e3;
-    let t1 = Instant::now();
-    let assignment = assign(m, &edges, opts.assign_time_limit_s, opts.seed)?;
-    let t_assign = t1.elapsed().as_secs_f64() * 1e3;
-    let article_assignment =
-        (m.name == "paper-3uav-5tgt").then(|| evaluate_routes(m, &edges, &article_table4()));
-    let jobs = legs_of(m, &assignment);
-    let mut prepared = Vec::with_capacity(jobs.len());
-    for (uav, index, from, to) in jobs {
-        let u = m
-            .uavs
-            .iter()
-            .find(|u| u.id == uav)
-            .expect("legs come from the mission's UAVs");
-        let edge = find_edge(&edges, from, to, &u.aircraft)
-            .filter(|e| e.result.is_ok())
-            .ok_or(PlanError::MissingEdge {
-                uav,
-                from: from.to_string(),
-                to: to.to_string(),
-            })?;
-        prepared.push((uav, index, edge, m.aircraft_type(&u.aircraft)));
-    }
+    let head = plan_head(m, opts)?;
     let t2 = Instant::now();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let total = prepared.len();
-    let legs: Vec<LegResult> = prepared
+    let total = head.legs.len();
+    let legs: Vec<LegResult> = head
+        .legs
         .par_iter()
-        .map(|(uav, index, edge, ac)| {
-            let cbc = edge.result.as_ref().ok();
-            let run = solve_leg_from(
-                opts.guess,
-                &edge.spec.from_state,
-                &edge.spec.to_state,
-                &m.obstacles,
-                ac,
-                cbc,
-                &opts.leg,
-            )
-            .expect("the CBC path exists, so every guess can be built");
-            let trajectory = run.output();
-            let converged = trajectory.status == "converged";
+        .map(|l| {
+            let r = solve_planned_leg(m, l.uav, l.index, &head.edges[l.edge], opts);
             let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
             progress(n, total);
-            LegResult {
-                uav: *uav,
-                index: *index,
-                from: edge.spec.from.to_string(),
-                to: edge.spec.to.to_string(),
-                estimate_s: edge.cost_s().unwrap_or(f64::NAN),
-                trajectory,
-                fallback_cbc_samples: (!converged).then(|| edge.record().samples),
-            }
+            r
         })
         .collect();
     let t_legs = t2.elapsed().as_secs_f64() * 1e3;
     let all_legs_converged = legs.iter().all(|l| l.trajectory.status == "converged");
     Ok(MissionResult {
         mission: m.name.clone(),
-        assignment,
-        article_assignment,
+        assignment: head.assignment,
+        article_assignment: head.article_assignment,
         legs,
         all_legs_converged,
         timings_ms: Timings {
-            edges: t_edges,
-            assignment: t_assign,
+            edges: head.t_edges_ms,
+            assignment: head.t_assign_ms,
             legs: t_legs,
             total: t0.elapsed().as_secs_f64() * 1e3,
         },

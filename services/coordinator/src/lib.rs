@@ -1,0 +1,647 @@
+//! The coordinator: the zenoh front door (submit, status, result, events), the mission state
+//! machine, dispatch of GPM legs to live workers with re-dispatch when a worker dies or times
+//! out, and crash-safe storage from which it resumes accepted missions after a restart.
+//! Stages 1 and 2 run here, in-process (docs/decisions/0011). Protocol: docs/protocol.md.
+
+pub mod store;
+
+use serde_json::value::RawValue;
+use std::collections::{BTreeSet, HashMap, VecDeque};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex, mpsc};
+use std::time::{Duration, Instant};
+use store::{Store, StoredLeg, StoredPlan};
+use uavmp_bus::{
+    BusError, Event, LegJob, LegReply, StatusReply, SubmitReply, ZenohArgs, decode, encode,
+    error_json, keys, net,
+};
+use uavmp_model::parse_mission;
+use uavmp_model::validate::MAX_FILE_BYTES as MAX_FILE_BYTES_FRONT_DOOR;
+use uavmp_pipeline::{MissionResult, PlanOptions, PlannedLeg, Timings, plan_head};
+use zenoh::Wait;
+
+pub struct Options {
+    pub state_dir: PathBuf,
+    pub zenoh: ZenohArgs,
+    /// A leg not answered within this time is dispatched again.
+    pub leg_timeout: Duration,
+    /// Attempts of one leg before its mission fails.
+    pub max_attempts: u32,
+    pub plan: PlanOptions,
+    pub guess_name: String,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum State {
+    Planning,
+    Running,
+    Done,
+    Failed(String),
+}
+
+impl State {
+    fn name(&self) -> &'static str {
+        match self {
+            State::Planning => "planning",
+            State::Running => "running",
+            State::Done => "done",
+            State::Failed(_) => "failed",
+        }
+    }
+}
+
+struct Entry {
+    state: State,
+    text: Arc<String>,
+    plan: Option<Arc<StoredPlan>>,
+    done: BTreeSet<u32>,
+    attempts: HashMap<u32, u32>,
+    started: Instant,
+}
+
+impl Entry {
+    fn legs_total(&self) -> usize {
+        self.plan.as_ref().map_or(0, |p| p.legs.len())
+    }
+}
+
+struct Coordinator {
+    session: zenoh::Session,
+    store: Store,
+    opts: Options,
+    missions: Mutex<HashMap<String, Entry>>,
+    queue: Mutex<VecDeque<(String, u32)>>,
+    queue_cv: Condvar,
+    workers: Mutex<HashMap<String, Arc<AtomicBool>>>,
+    planner: Mutex<mpsc::Sender<String>>,
+    rejected_internal: AtomicU64,
+    rejected_submissions: AtomicU64,
+    counter: AtomicU64,
+}
+
+/// Runs the coordinator until the process is stopped.
+pub fn run(opts: Options) -> Result<(), BusError> {
+    let store = Store::open(&opts.state_dir)
+        .map_err(|e| BusError::Other(format!("{}: {e}", opts.state_dir.display())))?;
+    let session = net::open_session(&opts.zenoh, Duration::from_secs(10))?;
+    let (tx, rx) = mpsc::channel::<String>();
+    let c = Arc::new(Coordinator {
+        session,
+        store,
+        opts,
+        missions: Mutex::new(HashMap::new()),
+        queue: Mutex::new(VecDeque::new()),
+        queue_cv: Condvar::new(),
+        workers: Mutex::new(HashMap::new()),
+        planner: Mutex::new(tx),
+        rejected_internal: AtomicU64::new(0),
+        rejected_submissions: AtomicU64::new(0),
+        counter: AtomicU64::new(0),
+    });
+    // Declare the front door first so that clients are served while missions resume.
+    let front = c
+        .session
+        .declare_queryable(keys::MISSIONS_ALL)
+        .wait()
+        .map_err(BusError::zenoh)?;
+    let stats = c
+        .session
+        .declare_queryable(keys::COORDINATOR_STATS)
+        .wait()
+        .map_err(BusError::zenoh)?;
+    c.recover();
+    {
+        let c = c.clone();
+        std::thread::spawn(move || {
+            while let Ok(id) = rx.recv() {
+                c.plan(&id);
+            }
+        });
+    }
+    {
+        let c = c.clone();
+        let live = c
+            .session
+            .liveliness()
+            .declare_subscriber(keys::WORKERS_ALL)
+            .history(true)
+            .wait()
+            .map_err(BusError::zenoh)?;
+        std::thread::spawn(move || {
+            while let Ok(s) = live.recv() {
+                let Some(w) = keys::worker_of(s.key_expr().as_str()) else {
+                    c.rejected_internal.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                };
+                match s.kind() {
+                    zenoh::sample::SampleKind::Put => c.worker_up(w),
+                    zenoh::sample::SampleKind::Delete => c.worker_down(w),
+                }
+            }
+        });
+    }
+    {
+        let c = c.clone();
+        std::thread::spawn(move || {
+            while let Ok(q) = stats.recv() {
+                let workers: Vec<String> = c.workers.lock().unwrap().keys().cloned().collect();
+                let body = serde_json::json!({
+                    "rejected_internal": c.rejected_internal.load(Ordering::Relaxed),
+                    "rejected_submissions": c.rejected_submissions.load(Ordering::Relaxed),
+                    "workers": workers,
+                    "missions": c.missions.lock().unwrap().len(),
+                });
+                let _ = q.reply(q.key_expr().clone(), body.to_string()).wait();
+            }
+        });
+    }
+    println!("coordinator ready: front door on {}", keys::SUBMIT);
+    while let Ok(q) = front.recv() {
+        let payload = net::bytes_of(q.payload());
+        let answer = c.front_door(q.key_expr().as_str(), &payload);
+        if let Err(e) = q.reply(q.key_expr().clone(), answer).wait() {
+            eprintln!("coordinator: cannot reply: {e}");
+        }
+    }
+    Ok(())
+}
+
+fn json<T: serde::Serialize>(v: &T) -> Vec<u8> {
+    serde_json::to_vec(v).expect("front-door documents encode")
+}
+
+impl Coordinator {
+    fn front_door(&self, key: &str, payload: &[u8]) -> Vec<u8> {
+        match keys::front_door(key) {
+            keys::FrontDoor::Submit => match self.submit(payload) {
+                Ok(id) => json(&SubmitReply { mission_id: id }),
+                Err(e) => {
+                    self.rejected_submissions.fetch_add(1, Ordering::Relaxed);
+                    e
+                }
+            },
+            keys::FrontDoor::Status(id) => match self.missions.lock().unwrap().get(id) {
+                Some(e) => json(&StatusReply {
+                    state: e.state.name().into(),
+                    legs_done: e.done.len(),
+                    legs_total: e.legs_total(),
+                    reason: match &e.state {
+                        State::Failed(r) => Some(r.clone()),
+                        _ => None,
+                    },
+                }),
+                None => error_json(&format!("no mission {id}")),
+            },
+            keys::FrontDoor::Result(id) => {
+                let state = self.missions.lock().unwrap().get(id).map(|e| e.state.clone());
+                match state {
+                    Some(State::Done) => self
+                        .store
+                        .result(id)
+                        .unwrap_or_else(|| error_json("the stored result cannot be read")),
+                    Some(State::Failed(r)) => error_json(&format!("mission {id} failed: {r}")),
+                    Some(s) => error_json(&format!(
+                        "mission {id} is {}: no result yet",
+                        s.name()
+                    )),
+                    None => error_json(&format!("no mission {id}")),
+                }
+            }
+            keys::FrontDoor::Unknown => {
+                error_json(&format!("{key} is not a uavmp key (see docs/protocol.md)"))
+            }
+        }
+    }
+
+    /// Validates and stores a submission; `Err` holds the `{"error"}` reply.
+    fn submit(&self, payload: &[u8]) -> Result<String, Vec<u8>> {
+        if payload.is_empty() {
+            return Err(error_json("empty submission: the payload must be a mission file (JSON)"));
+        }
+        if payload.len() as u64 > MAX_FILE_BYTES_FRONT_DOOR {
+            return Err(error_json(&format!(
+                "submission is {} bytes, more than the limit of {} bytes (4 MiB)",
+                payload.len(),
+                MAX_FILE_BYTES_FRONT_DOOR
+            )));
+        }
+        let Ok(text) = std::str::from_utf8(payload) else {
+            return Err(error_json("submission is not UTF-8 text"));
+        };
+        if let Err(e) = parse_mission("submission", text) {
+            let problems: Vec<_> = e
+                .problems
+                .iter()
+                .map(|p| serde_json::json!({"path": p.path, "message": p.message}))
+                .collect();
+            return Err(json(&serde_json::json!({
+                "error": e.to_string(),
+                "problems": problems,
+            })));
+        }
+        let id = self.new_id();
+        if let Err(e) = self.store.put_mission(&id, text) {
+            return Err(error_json(&format!("cannot store the mission: {e}")));
+        }
+        self.missions.lock().unwrap().insert(
+            id.clone(),
+            Entry {
+                state: State::Planning,
+                text: Arc::new(text.to_string()),
+                plan: None,
+                done: BTreeSet::new(),
+                attempts: HashMap::new(),
+                started: Instant::now(),
+            },
+        );
+        self.event(&id, "accepted", None);
+        let _ = self.planner.lock().unwrap().send(id.clone());
+        Ok(id)
+    }
+
+    fn new_id(&self) -> String {
+        let ms = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_millis());
+        let n = self.counter.fetch_add(1, Ordering::Relaxed);
+        format!("m{ms:x}-{:x}-{n}", std::process::id())
+    }
+
+    fn event(&self, id: &str, event: &str, detail: Option<String>) {
+        let (legs_done, legs_total) = self
+            .missions
+            .lock()
+            .unwrap()
+            .get(id)
+            .map_or((0, 0), |e| (e.done.len(), e.legs_total()));
+        let ev = Event {
+            event: event.into(),
+            mission_id: id.into(),
+            legs_done,
+            legs_total,
+            detail,
+        };
+        let _ = self.session.put(keys::events(id), json(&ev)).wait();
+    }
+
+    fn fail(&self, id: &str, reason: String) {
+        eprintln!("coordinator: mission {id} failed: {reason}");
+        let _ = self.store.put_failed(id, &reason);
+        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+            e.state = State::Failed(reason.clone());
+        }
+        self.event(id, "failed", Some(reason));
+    }
+
+    /// Stages 1 and 2 of a mission, stored, then its legs queued.
+    fn plan(&self, id: &str) {
+        let Some(text) = self.missions.lock().unwrap().get(id).map(|e| e.text.clone()) else {
+            return;
+        };
+        let m = match parse_mission("stored mission", &text) {
+            Ok(m) => m,
+            Err(e) => return self.fail(id, e.to_string()),
+        };
+        let head = match plan_head(&m, &self.opts.plan) {
+            Ok(h) => h,
+            Err(e) => return self.fail(id, e.to_string()),
+        };
+        let stored = StoredPlan {
+            head: MissionResult {
+                mission: m.name.clone(),
+                assignment: head.assignment.clone(),
+                article_assignment: head.article_assignment.clone(),
+                legs: Vec::new(),
+                all_legs_converged: false,
+                timings_ms: Timings {
+                    edges: head.t_edges_ms,
+                    assignment: head.t_assign_ms,
+                    legs: 0.0,
+                    total: head.t_edges_ms + head.t_assign_ms,
+                },
+            },
+            legs: head
+                .legs
+                .iter()
+                .map(|l: &PlannedLeg| StoredLeg {
+                    uav: l.uav,
+                    index: l.index as u32,
+                    from: l.from.into(),
+                    to: l.to.into(),
+                })
+                .collect(),
+        };
+        if let Err(e) = self.store.put_plan(id, &stored) {
+            return self.fail(id, format!("cannot store the plan: {e}"));
+        }
+        let n = stored.legs.len() as u32;
+        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+            e.plan = Some(Arc::new(stored));
+            e.state = State::Running;
+            e.started = Instant::now();
+        }
+        self.event(id, "planned", Some(format!("{n} legs")));
+        self.enqueue(id, 0..n);
+        if n == 0 {
+            self.finish(id);
+        }
+    }
+
+    fn enqueue(&self, id: &str, legs: impl IntoIterator<Item = u32>) {
+        let mut q = self.queue.lock().unwrap();
+        for leg in legs {
+            q.push_back((id.to_string(), leg));
+        }
+        self.queue_cv.notify_all();
+    }
+
+    fn requeue_front(&self, id: &str, leg: u32) {
+        self.queue.lock().unwrap().push_front((id.to_string(), leg));
+        self.queue_cv.notify_all();
+    }
+
+    /// Loads every stored mission: finished ones for status/result, the others resumed.
+    fn recover(self: &Arc<Self>) {
+        for id in self.store.mission_ids() {
+            let Some(text) = self.store.mission(&id) else {
+                continue;
+            };
+            let plan = self.store.plan(&id).map(Arc::new);
+            let done: BTreeSet<u32> = self.store.legs_done(&id).into_iter().collect();
+            let state = if self.store.result(&id).is_some() {
+                State::Done
+            } else if let Some(r) = self.store.failed(&id) {
+                State::Failed(r)
+            } else if plan.is_some() {
+                State::Running
+            } else {
+                State::Planning
+            };
+            let total = plan.as_ref().map_or(0, |p| p.legs.len() as u32);
+            self.missions.lock().unwrap().insert(
+                id.clone(),
+                Entry {
+                    state: state.clone(),
+                    text: Arc::new(text),
+                    plan,
+                    done: done.clone(),
+                    attempts: HashMap::new(),
+                    started: Instant::now(),
+                },
+            );
+            match state {
+                State::Planning => {
+                    println!("coordinator: resuming mission {id} (planning)");
+                    let _ = self.planner.lock().unwrap().send(id);
+                }
+                State::Running => {
+                    println!(
+                        "coordinator: resuming mission {id} ({}/{total} legs stored)",
+                        done.len()
+                    );
+                    let missing: Vec<u32> = (0..total).filter(|k| !done.contains(k)).collect();
+                    if missing.is_empty() {
+                        self.finish(&id);
+                    } else {
+                        self.enqueue(&id, missing);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn worker_up(self: &Arc<Self>, w: &str) {
+        let mut ws = self.workers.lock().unwrap();
+        if ws.contains_key(w) {
+            return;
+        }
+        println!("coordinator: worker {w} is up");
+        let alive = Arc::new(AtomicBool::new(true));
+        ws.insert(w.to_string(), alive.clone());
+        let c = self.clone();
+        let w = w.to_string();
+        std::thread::spawn(move || c.serve_worker(&w, &alive));
+    }
+
+    fn worker_down(&self, w: &str) {
+        if let Some(alive) = self.workers.lock().unwrap().remove(w) {
+            println!("coordinator: worker {w} is gone");
+            alive.store(false, Ordering::SeqCst);
+            self.queue_cv.notify_all();
+        }
+    }
+
+    /// The next leg that still needs solving, with its job.
+    fn next_job(&self, alive: &AtomicBool) -> Option<(String, u32, LegJob)> {
+        let mut q = self.queue.lock().unwrap();
+        loop {
+            if !alive.load(Ordering::SeqCst) {
+                return None;
+            }
+            while let Some((id, leg)) = q.pop_front() {
+                let mut ms = self.missions.lock().unwrap();
+                let Some(e) = ms.get_mut(&id) else { continue };
+                if e.state != State::Running || e.done.contains(&leg) {
+                    continue;
+                }
+                let Some(plan) = e.plan.clone() else { continue };
+                let Some(l) = plan.legs.get(leg as usize) else {
+                    continue;
+                };
+                let attempt = e.attempts.entry(leg).or_insert(0);
+                *attempt += 1;
+                let planned = PlannedLeg {
+                    uav: l.uav,
+                    index: l.index as usize,
+                    from: l.from.into(),
+                    to: l.to.into(),
+                    edge: 0,
+                };
+                let job = LegJob::new(&id, leg, *attempt, &e.text, &planned, &self.opts.guess_name);
+                return Some((id, leg, job));
+            }
+            q = self
+                .queue_cv
+                .wait_timeout(q, Duration::from_millis(500))
+                .unwrap()
+                .0;
+        }
+    }
+
+    /// Feeds one worker, one leg at a time, until it goes away.
+    fn serve_worker(&self, w: &str, alive: &AtomicBool) {
+        let key = keys::worker_jobs(w);
+        while let Some((id, leg, job)) = self.next_job(alive) {
+            let attempt = job.attempt;
+            if attempt > self.opts.max_attempts {
+                self.fail(
+                    &id,
+                    format!("leg {leg} was tried {} times without a result", attempt - 1),
+                );
+                continue;
+            }
+            let t0 = Instant::now();
+            let outcome = self.dispatch(&key, &job, alive);
+            match outcome {
+                Ok(reply) => self.accept(w, &id, leg, reply),
+                Err(why) => {
+                    // A query that ends at once with no reply never reached a queryable (zenoh
+                    // may announce a token before the queryable after a reconnection): it
+                    // does not count as an attempt.
+                    if t0.elapsed() < Duration::from_secs(1) && alive.load(Ordering::SeqCst) {
+                        if let Some(e) = self.missions.lock().unwrap().get_mut(&id) {
+                            if let Some(a) = e.attempts.get_mut(&leg) {
+                                *a = a.saturating_sub(1);
+                            }
+                        }
+                    }
+                    println!("coordinator: leg {leg} of {id} on {w}: {why}; dispatching again");
+                    self.requeue_front(&id, leg);
+                    self.event(&id, "redispatched", Some(format!("leg {leg}: {why}")));
+                    // A worker that is dead but not yet reported gone must not spin.
+                    std::thread::sleep(Duration::from_millis(200));
+                }
+            }
+        }
+    }
+
+    /// One leg job to one worker; `Err` says why it must go to another.
+    fn dispatch(&self, key: &str, job: &LegJob, alive: &AtomicBool) -> Result<Vec<u8>, String> {
+        let bytes = encode(job).map_err(|e| e.to_string())?;
+        let rx = self
+            .session
+            .get(key)
+            .payload(bytes)
+            .timeout(self.opts.leg_timeout)
+            .wait()
+            .map_err(|e| e.to_string())?;
+        let t0 = Instant::now();
+        loop {
+            match rx.recv_timeout(Duration::from_millis(250)) {
+                Ok(Some(reply)) => {
+                    return match reply.result() {
+                        Ok(s) => Ok(s.payload().to_bytes().into_owned()),
+                        Err(e) => Err(format!(
+                            "error reply: {}",
+                            String::from_utf8_lossy(&e.payload().to_bytes())
+                        )),
+                    };
+                }
+                Ok(None) => {
+                    if !alive.load(Ordering::SeqCst) {
+                        return Err("the worker went away".into());
+                    }
+                    if t0.elapsed() > self.opts.leg_timeout + Duration::from_secs(2) {
+                        return Err("timed out".into());
+                    }
+                }
+                Err(_) => return Err("no reply (worker gone or timed out)".into()),
+            }
+        }
+    }
+
+    /// A worker's reply: stored once if it is the leg asked for, counted and retried if not.
+    fn accept(&self, w: &str, id: &str, leg: u32, bytes: Vec<u8>) {
+        let reject = |why: String| {
+            self.rejected_internal.fetch_add(1, Ordering::Relaxed);
+            eprintln!("coordinator: reply of {w} for leg {leg} of {id} rejected: {why}");
+            self.requeue_front(id, leg);
+            std::thread::sleep(Duration::from_millis(200));
+        };
+        let done = match decode::<LegReply>(&bytes) {
+            Ok(LegReply::Done(d)) => d,
+            Ok(LegReply::Rejected { reason }) => return reject(format!("worker refused: {reason}")),
+            Err(e) => return reject(e.to_string()),
+        };
+        if done.mission_id != id || done.leg != leg {
+            return reject(format!("answer for leg {} of {}", done.leg, done.mission_id));
+        }
+        if let Err(e) = RawValue::from_string(done.leg_json.clone()) {
+            return reject(format!("leg is not JSON: {e}"));
+        }
+        match self.store.put_leg(id, leg, &done.leg_json) {
+            Ok(true) => {}
+            Ok(false) => return,
+            Err(e) => {
+                eprintln!("coordinator: cannot store leg {leg} of {id}: {e}");
+                return self.requeue_front(id, leg);
+            }
+        }
+        let all = {
+            let mut ms = self.missions.lock().unwrap();
+            let Some(e) = ms.get_mut(id) else { return };
+            e.done.insert(leg);
+            e.done.len() == e.legs_total()
+        };
+        self.event(
+            id,
+            "leg_done",
+            Some(format!("leg {leg} by {w} (attempt {})", done.attempt)),
+        );
+        if all {
+            self.finish(id);
+        }
+    }
+
+    /// The result document from the stored plan and legs, stored, then announced.
+    fn finish(&self, id: &str) {
+        let (plan, started) = {
+            let ms = self.missions.lock().unwrap();
+            let Some(e) = ms.get(id) else { return };
+            if e.state != State::Running {
+                return;
+            }
+            let Some(p) = e.plan.clone() else { return };
+            (p, e.started)
+        };
+        let mut legs = Vec::with_capacity(plan.legs.len());
+        let mut converged = true;
+        for k in 0..plan.legs.len() as u32 {
+            let Some(text) = self.store.leg(id, k) else {
+                return self.fail(id, format!("stored leg {k} is missing"));
+            };
+            #[derive(serde::Deserialize)]
+            struct Status {
+                trajectory: Traj,
+            }
+            #[derive(serde::Deserialize)]
+            struct Traj {
+                status: String,
+            }
+            match serde_json::from_str::<Status>(&text) {
+                Ok(s) => converged &= s.trajectory.status == "converged",
+                Err(e) => return self.fail(id, format!("stored leg {k}: {e}")),
+            }
+            match RawValue::from_string(text) {
+                Ok(v) => legs.push(v),
+                Err(e) => return self.fail(id, format!("stored leg {k}: {e}")),
+            }
+        }
+        let h = &plan.head;
+        let legs_ms = started.elapsed().as_secs_f64() * 1e3;
+        let doc = MissionResult {
+            mission: h.mission.clone(),
+            assignment: h.assignment.clone(),
+            article_assignment: h.article_assignment.clone(),
+            legs,
+            all_legs_converged: converged,
+            timings_ms: Timings {
+                edges: h.timings_ms.edges,
+                assignment: h.timings_ms.assignment,
+                legs: legs_ms,
+                total: h.timings_ms.edges + h.timings_ms.assignment + legs_ms,
+            },
+        };
+        let bytes = serde_json::to_vec_pretty(&doc).expect("the result encodes");
+        if let Err(e) = self.store.put_result(id, &bytes) {
+            return self.fail(id, format!("cannot store the result: {e}"));
+        }
+        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+            e.state = State::Done;
+        }
+        println!("coordinator: mission {id} done");
+        self.event(id, "done", None);
+    }
+}

@@ -1,0 +1,71 @@
+//! `coordinator`: parses arguments and runs the coordinator library (docs/deploy.md).
+
+use clap::Parser;
+use std::path::PathBuf;
+use std::time::Duration;
+use uavmp_bus::ZenohArgs;
+use uavmp_paths::guess::GuessKind;
+use uavmp_pipeline::PlanOptions;
+
+#[derive(Parser)]
+#[command(name = "coordinator", version, about = "uavmp coordinator: front door and leg dispatch")]
+struct Args {
+    /// Folder of the crash-safe mission store.
+    #[arg(long, default_value = "uavmp-state")]
+    state_dir: PathBuf,
+    /// A zenoh JSON5 config file.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+    /// Endpoints to listen on (default: the file's, else tcp/127.0.0.1:7447).
+    #[arg(short, long)]
+    listen: Vec<String>,
+    /// Endpoints to connect to (a router, say).
+    #[arg(short = 'e', long)]
+    connect: Vec<String>,
+    /// A leg unanswered for this long is dispatched again.
+    #[arg(long, default_value_t = 900.0)]
+    leg_timeout_s: f64,
+    /// Attempts of one leg before its mission fails.
+    #[arg(long, default_value_t = 5)]
+    max_attempts: u32,
+    /// Seed of the assignment heuristic (as `uavmp plan --seed`).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Initial guess of every leg: si, bi, vi, ci or cr (as `uavmp plan --guess`).
+    #[arg(long, default_value = "ci")]
+    guess: String,
+}
+
+fn main() -> anyhow::Result<()> {
+    let a = Args::parse();
+    let Some(guess) = GuessKind::parse(&a.guess) else {
+        anyhow::bail!("--guess: \"{}\" is not one of si, bi, vi, ci, cr", a.guess);
+    };
+    if !(a.leg_timeout_s.is_finite() && a.leg_timeout_s > 0.0) {
+        anyhow::bail!("--leg-timeout-s must be a positive number of seconds");
+    }
+    let listen = if a.listen.is_empty() && a.zenoh_config.is_none() {
+        vec!["tcp/127.0.0.1:7447".to_string()]
+    } else {
+        a.listen
+    };
+    let opts = uavmp_coordinator::Options {
+        state_dir: a.state_dir,
+        zenoh: ZenohArgs {
+            config: a.zenoh_config.clone(),
+            connect: a.connect,
+            listen,
+            mode: a.zenoh_config.is_none().then(|| "peer".to_string()),
+        },
+        leg_timeout: Duration::from_secs_f64(a.leg_timeout_s),
+        max_attempts: a.max_attempts,
+        plan: PlanOptions {
+            seed: a.seed,
+            guess,
+            ..PlanOptions::default()
+        },
+        guess_name: a.guess,
+    };
+    uavmp_coordinator::run(opts)?;
+    Ok(())
+}

@@ -1,0 +1,153 @@
+//! Crash-safe storage of missions and results: one folder per mission, every file written
+//! to a temporary name, synced, then renamed into place (and the folder synced), so that a
+//! file either exists whole or not at all. Layout:
+//! `missions/<id>/{mission.json, plan.json, legs/<k>.json, result.json, failed.txt}`.
+
+use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use uavmp_bus::WireNode;
+use uavmp_pipeline::MissionResult;
+
+/// Stages 1–2 of an accepted mission: the result document without its legs, and the legs.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct StoredPlan {
+    pub head: MissionResult<Box<RawValue>>,
+    pub legs: Vec<StoredLeg>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StoredLeg {
+    pub uav: u32,
+    pub index: u32,
+    pub from: WireNode,
+    pub to: WireNode,
+}
+
+pub struct Store {
+    root: PathBuf,
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().expect("store files live in folders");
+    fs::create_dir_all(dir)?;
+    let tmp = dir.join(format!(
+        ".{}.tmp",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("file")
+    ));
+    {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    fs::rename(&tmp, path)?;
+    File::open(dir)?.sync_all()
+}
+
+impl Store {
+    pub fn open(root: &Path) -> std::io::Result<Store> {
+        fs::create_dir_all(root.join("missions"))?;
+        Ok(Store { root: root.into() })
+    }
+
+    fn dir(&self, id: &str) -> PathBuf {
+        self.root.join("missions").join(id)
+    }
+
+    pub fn put_mission(&self, id: &str, text: &str) -> std::io::Result<()> {
+        write_atomic(&self.dir(id).join("mission.json"), text.as_bytes())
+    }
+
+    pub fn put_plan(&self, id: &str, plan: &StoredPlan) -> std::io::Result<()> {
+        let text = serde_json::to_vec(plan).map_err(std::io::Error::other)?;
+        write_atomic(&self.dir(id).join("plan.json"), &text)
+    }
+
+    /// Stores a leg unless it is stored already; `true` if this call stored it.
+    pub fn put_leg(&self, id: &str, leg: u32, json: &str) -> std::io::Result<bool> {
+        let path = self.dir(id).join("legs").join(format!("{leg}.json"));
+        if path.exists() {
+            return Ok(false);
+        }
+        write_atomic(&path, json.as_bytes())?;
+        Ok(true)
+    }
+
+    pub fn put_result(&self, id: &str, json: &[u8]) -> std::io::Result<()> {
+        write_atomic(&self.dir(id).join("result.json"), json)
+    }
+
+    pub fn put_failed(&self, id: &str, reason: &str) -> std::io::Result<()> {
+        write_atomic(&self.dir(id).join("failed.txt"), reason.as_bytes())
+    }
+
+    pub fn mission_ids(&self) -> Vec<String> {
+        let mut ids: Vec<String> = fs::read_dir(self.root.join("missions"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter(|e| e.path().join("mission.json").exists())
+            .filter_map(|e| e.file_name().into_string().ok())
+            .collect();
+        ids.sort();
+        ids
+    }
+
+    pub fn mission(&self, id: &str) -> Option<String> {
+        fs::read_to_string(self.dir(id).join("mission.json")).ok()
+    }
+
+    pub fn plan(&self, id: &str) -> Option<StoredPlan> {
+        let text = fs::read_to_string(self.dir(id).join("plan.json")).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+
+    pub fn legs_done(&self, id: &str) -> Vec<u32> {
+        let mut v: Vec<u32> = fs::read_dir(self.dir(id).join("legs"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| {
+                e.file_name()
+                    .to_str()?
+                    .strip_suffix(".json")?
+                    .parse()
+                    .ok()
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    pub fn leg(&self, id: &str, leg: u32) -> Option<String> {
+        fs::read_to_string(self.dir(id).join("legs").join(format!("{leg}.json"))).ok()
+    }
+
+    pub fn result(&self, id: &str) -> Option<Vec<u8>> {
+        fs::read(self.dir(id).join("result.json")).ok()
+    }
+
+    pub fn failed(&self, id: &str) -> Option<String> {
+        fs::read_to_string(self.dir(id).join("failed.txt")).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_leg_is_stored_once() {
+        let dir = std::env::temp_dir().join(format!("uavmp-store-{}", std::process::id()));
+        let s = Store::open(&dir).unwrap();
+        s.put_mission("m1", "{}").unwrap();
+        assert!(s.put_leg("m1", 0, "{\"a\":1}").unwrap());
+        assert!(!s.put_leg("m1", 0, "{\"a\":2}").unwrap());
+        assert_eq!(s.leg("m1", 0).unwrap(), "{\"a\":1}");
+        assert_eq!(s.legs_done("m1"), vec![0]);
+        assert_eq!(s.mission_ids(), vec!["m1".to_string()]);
+        fs::remove_dir_all(dir).unwrap();
+    }
+}

@@ -1,0 +1,139 @@
+//! A GPM worker: announces itself with a zenoh liveliness token, takes leg jobs one at a
+//! time on its own queryable, rebuilds the leg's CBC edge from the mission it carries
+//! (stage 1 for one edge, deterministic), solves it (stage 3) and replies with the leg.
+//! Any input it cannot use is answered with `Rejected` and counted; none stops it.
+
+use std::collections::HashMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::time::Duration;
+use uavmp_bus::{BusError, LegDone, LegJob, LegReply, ZenohArgs, decode, encode, keys, net};
+use uavmp_model::{Mission, parse_mission};
+use uavmp_paths::guess::GuessKind;
+use uavmp_pipeline::{PlanOptions, plan_leg_edge, solve_planned_leg};
+use zenoh::Wait;
+
+pub struct Options {
+    pub id: String,
+    pub zenoh: ZenohArgs,
+}
+
+/// Solves one job; `Err` is the reason to reject it.
+pub fn solve_job(job: &LegJob, cache: &mut HashMap<String, Mission>) -> Result<String, String> {
+    let Some(guess) = GuessKind::parse(&job.guess) else {
+        return Err(format!("unknown initial guess {:?}", job.guess));
+    };
+    if !cache.contains_key(&job.mission_id) {
+        let m = parse_mission("job mission", &job.mission_json).map_err(|e| e.to_string())?;
+        if cache.len() > 16 {
+            cache.clear();
+        }
+        cache.insert(job.mission_id.clone(), m);
+    }
+    let m = &cache[&job.mission_id];
+    let edge = plan_leg_edge(m, job.uav, job.from.into(), job.to.into())
+        .ok_or_else(|| format!("leg {} of the job names no edge of the mission", job.leg))?;
+    if edge.result.is_err() {
+        return Err(format!("leg {}: its edge has no feasible path", job.leg));
+    }
+    let opts = PlanOptions {
+        guess,
+        ..PlanOptions::default()
+    };
+    let leg = catch_unwind(AssertUnwindSafe(|| {
+        solve_planned_leg(m, job.uav, job.index as usize, &edge, &opts)
+    }))
+    .map_err(|_| format!("the solver panicked on leg {}", job.leg))?;
+    serde_json::to_string(&leg).map_err(|e| e.to_string())
+}
+
+/// Runs the worker until the process is stopped.
+pub fn run(opts: Options) -> Result<(), BusError> {
+    if !keys::valid_id(&opts.id) {
+        return Err(BusError::Other(format!(
+            "worker id {:?} must be 1-64 characters of A-Z a-z 0-9 _ . -",
+            opts.id
+        )));
+    }
+    let session = net::open_session(&opts.zenoh, Duration::from_secs(30))?;
+    // The queryable before the token: once the coordinator sees us, we can take a job.
+    let jobs = session
+        .declare_queryable(keys::worker_jobs(&opts.id))
+        .wait()
+        .map_err(BusError::zenoh)?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys::worker(&opts.id))
+        .wait()
+        .map_err(BusError::zenoh)?;
+    println!("gpm-worker {} ready", opts.id);
+    let mut cache = HashMap::new();
+    let (mut solved, mut rejected) = (0u64, 0u64);
+    while let Ok(q) = jobs.recv() {
+        let reply = match decode::<LegJob>(&net::bytes_of(q.payload())) {
+            Err(e) => Err(format!("not a leg job: {e}")),
+            Ok(job) => {
+                println!(
+                    "gpm-worker {}: leg {} of {} (attempt {})",
+                    opts.id, job.leg, job.mission_id, job.attempt
+                );
+                solve_job(&job, &mut cache).map(|leg_json| LegDone {
+                    mission_id: job.mission_id.clone(),
+                    leg: job.leg,
+                    attempt: job.attempt,
+                    worker: opts.id.clone(),
+                    leg_json,
+                })
+            }
+        };
+        let reply = match reply {
+            Ok(d) => {
+                solved += 1;
+                LegReply::Done(d)
+            }
+            Err(reason) => {
+                rejected += 1;
+                eprintln!("gpm-worker {}: rejected ({rejected} so far): {reason}", opts.id);
+                LegReply::Rejected { reason }
+            }
+        };
+        let bytes = encode(&reply).map_err(BusError::from)?;
+        if let Err(e) = q.reply(q.key_expr().clone(), bytes).wait() {
+            eprintln!("gpm-worker {}: cannot reply: {e}", opts.id);
+        }
+        println!("gpm-worker {}: {solved} legs solved, {rejected} jobs rejected", opts.id);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use uavmp_bus::WireNode;
+
+    fn job(mission_json: &str) -> LegJob {
+        LegJob {
+            mission_id: "m".into(),
+            leg: 0,
+            attempt: 1,
+            mission_json: mission_json.into(),
+            uav: 1,
+            index: 0,
+            from: WireNode::Entry(1),
+            to: WireNode::Target(1),
+            guess: "ci".into(),
+        }
+    }
+
+    #[test]
+    fn unusable_jobs_are_rejected_with_a_reason() {
+        let mut cache = HashMap::new();
+        let e = solve_job(&job("{not json"), &mut cache).unwrap_err();
+        assert!(e.contains("job mission"), "{e}");
+        let mut j = job(uavmp_model::PAPER_MISSION_JSON);
+        j.guess = "zz".into();
+        assert!(solve_job(&j, &mut cache).unwrap_err().contains("guess"));
+        let mut j = job(uavmp_model::PAPER_MISSION_JSON);
+        j.uav = 99;
+        assert!(solve_job(&j, &mut cache).unwrap_err().contains("names no edge"));
+    }
+}

@@ -1,0 +1,14 @@
+//! The worker refuses an id that is not a single key chunk (and this test makes `cargo test`
+//! build the binary for the multi-process tests).
+
+use std::process::Command;
+
+#[test]
+fn a_wildcard_id_is_refused() {
+    let o = Command::new(env!("CARGO_BIN_EXE_gpm-worker"))
+        .args(["--id", "a/*", "--connect", "tcp/127.0.0.1:1"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("worker id"));
+}

@@ -1,0 +1,103 @@
+//! Benchmark of the planner processes (`cargo bench -p uavmp-system-tests`): end-to-end
+//! wall time of the article's mission through the zenoh front door with 1 and 2 workers,
+//! legs per second, and the latency of a 1 MB graph-sized payload through zenoh on
+//! loopback. Prints a table for docs/benchmarks.md; asserts nothing about speed.
+//! `UAVMP_BENCH_QUICK=1` uses the 2-UAV test mission instead of the article's.
+
+use std::time::{Duration, Instant};
+use uavmp_bus::{ZenohArgs, net};
+use uavmp_system_tests::*;
+use zenoh::Wait;
+
+fn mission_e2e(mission: &std::path::Path, workers: usize) -> (f64, usize) {
+    let mut st = Stack::new(&format!("bench-{workers}"));
+    st.start_coordinator();
+    for k in 0..workers {
+        st.start_worker(&format!("w{k}"));
+    }
+    let s = st.client();
+    let text = std::fs::read(mission).unwrap();
+    let t0 = Instant::now();
+    let id = submit(&s, &text)["mission_id"]
+        .as_str()
+        .expect("accepted")
+        .to_string();
+    let stt = wait_done(&s, &id, Duration::from_secs(3600));
+    let wall = t0.elapsed().as_secs_f64();
+    assert_eq!(stt["state"], "done", "{stt}");
+    let legs = result(&s, &id)["legs"].as_array().unwrap().len();
+    (wall, legs)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// One-way latency of `bytes` from a publisher session to a subscriber session.
+fn zenoh_latency(bytes: usize, rounds: usize) -> f64 {
+    let ep = format!("tcp/127.0.0.1:{}", free_port());
+    let a = net::open_session(
+        &ZenohArgs {
+            listen: vec![ep.clone()],
+            mode: Some("peer".into()),
+            ..ZenohArgs::default()
+        },
+        Duration::from_secs(5),
+    )
+    .unwrap();
+    let b = net::open_session(
+        &ZenohArgs {
+            connect: vec![ep],
+            mode: Some("client".into()),
+            ..ZenohArgs::default()
+        },
+        Duration::from_secs(5),
+    )
+    .unwrap();
+    let sub = b.declare_subscriber("uavmp/bench/graph").wait().unwrap();
+    let publ = a.declare_publisher("uavmp/bench/graph").wait().unwrap();
+    let payload = vec![7u8; bytes];
+    let mut samples = Vec::new();
+    // warm-up until the subscription is known, then measured rounds
+    let mut warm = 0;
+    while warm < 5 {
+        publ.put(payload.clone()).wait().unwrap();
+        if sub.recv_timeout(Duration::from_millis(500)).unwrap().is_some() {
+            warm += 1;
+        }
+    }
+    for _ in 0..rounds {
+        let t0 = Instant::now();
+        publ.put(payload.clone()).wait().unwrap();
+        let s = sub
+            .recv_timeout(Duration::from_secs(10))
+            .unwrap()
+            .expect("a sample");
+        assert_eq!(s.payload().len(), bytes);
+        samples.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    median(samples)
+}
+
+fn main() {
+    let quick = std::env::var_os("UAVMP_BENCH_QUICK").is_some();
+    let mission = if quick {
+        repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")
+    } else {
+        repo_root().join("missions/paper-3uav-5tgt.json")
+    };
+    println!("mission: {}", mission.display());
+    println!("| workers | wall time (s) | legs | legs/s |");
+    println!("| ---: | ---: | ---: | ---: |");
+    for workers in [1, 2] {
+        let (wall, legs) = mission_e2e(&mission, workers);
+        println!(
+            "| {workers} | {wall:.1} | {legs} | {:.3} |",
+            legs as f64 / wall
+        );
+    }
+    let ms = zenoh_latency(1 << 20, 50);
+    println!("\n1 MB payload, zenoh TCP loopback (client → peer), median of 50: {ms:.2} ms");
+    println!("1 MB payload through iceoryx2: not measured (the iceoryx2 carrier is not built yet)");
+}

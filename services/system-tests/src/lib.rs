@@ -1,0 +1,320 @@
+//! Harness of the multi-process tests: finds (or builds) the real binaries, starts a
+//! coordinator and workers on a free loopback port with their own state folder and logs,
+//! talks to the front door as any zenoh client would, and stops every process it started.
+//! Every wait has a timeout; nothing asserts on wall-clock speed.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Once;
+use std::time::{Duration, Instant};
+use uavmp_bus::{ZenohArgs, keys, net};
+
+/// `target/<profile>/`, where the workspace's binaries are.
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test knows its path");
+    let mut dir = exe.parent().expect("deps/").to_path_buf();
+    if dir.ends_with("deps") {
+        dir.pop();
+    }
+    dir
+}
+
+static BUILD: Once = Once::new();
+
+/// The path of a workspace binary; built once (release) if a test run did not build it.
+pub fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    BUILD.call_once(|| {
+        let missing = ["coordinator", "gpm-worker", "uavmp"]
+            .iter()
+            .any(|b| !bin_dir().join(b).exists());
+        if missing {
+            let status = Command::new(env!("CARGO"))
+                .args([
+                    "build",
+                    "--release",
+                    "-p",
+                    "uavmp-coordinator",
+                    "-p",
+                    "uavmp-gpm-worker",
+                    "-p",
+                    "uavmp-cli",
+                ])
+                .status()
+                .expect("cargo runs");
+            assert!(status.success(), "building the binaries failed");
+        }
+    });
+    p
+}
+
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// A fresh folder under the system temp directory.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("uavmp-st-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A process of the stack, its log file, killed when dropped.
+pub struct Proc {
+    pub child: Child,
+    pub log: PathBuf,
+}
+
+impl Proc {
+    pub fn spawn(cmd: &mut Command, log: PathBuf) -> Proc {
+        let f = std::fs::File::create(&log).unwrap();
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(f.try_clone().unwrap())
+            .stderr(f)
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {cmd:?}: {e}"));
+        Proc { child, log }
+    }
+
+    pub fn log_text(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    /// Waits until the log holds `needle`; false on timeout or if the process exited.
+    pub fn wait_for(&mut self, needle: &str, timeout: Duration) -> bool {
+        let t0 = Instant::now();
+        while t0.elapsed() < timeout {
+            if self.log_text().contains(needle) {
+                return true;
+            }
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return self.log_text().contains(needle);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    }
+
+    /// SIGKILL, then reap.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    pub fn alive(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// A coordinator and its workers on one loopback port.
+pub struct Stack {
+    pub dir: PathBuf,
+    pub port: u16,
+    pub coordinator: Option<Proc>,
+    pub workers: Vec<Proc>,
+    /// Extra endpoints the coordinator listens on (a namespace's address, say).
+    pub extra_listen: Vec<String>,
+}
+
+impl Stack {
+    pub fn endpoint(&self) -> String {
+        format!("tcp/127.0.0.1:{}", self.port)
+    }
+
+    pub fn new(name: &str) -> Stack {
+        Stack {
+            dir: scratch(name),
+            port: free_port(),
+            coordinator: None,
+            workers: Vec::new(),
+            extra_listen: Vec::new(),
+        }
+    }
+
+    /// Starts (or restarts) the coordinator and waits until its front door is up.
+    pub fn start_coordinator(&mut self) {
+        let n = std::fs::read_dir(&self.dir).map_or(0, |d| d.count());
+        let mut cmd = Command::new(bin("coordinator"));
+        cmd.arg("--state-dir")
+            .arg(self.dir.join("state"))
+            .args(["--listen", &self.endpoint()]);
+        for l in &self.extra_listen {
+            cmd.args(["--listen", l]);
+        }
+        let mut p = Proc::spawn(&mut cmd, self.dir.join(format!("coordinator-{n}.log")));
+        assert!(
+            p.wait_for("coordinator ready", Duration::from_secs(60)),
+            "the coordinator did not start:\n{}",
+            p.log_text()
+        );
+        self.coordinator = Some(p);
+    }
+
+    pub fn start_worker(&mut self, id: &str) {
+        let mut cmd = Command::new(bin("gpm-worker"));
+        cmd.args(["--id", id, "--connect", &self.endpoint()]);
+        self.start_worker_cmd(id, cmd);
+    }
+
+    /// Starts a worker from `cmd` and waits until the coordinator has seen it.
+    pub fn start_worker_cmd(&mut self, id: &str, mut cmd: Command) {
+        let p = Proc::spawn(&mut cmd, self.dir.join(format!("worker-{id}.log")));
+        self.workers.push(p);
+        let needle = format!("worker {id} is up");
+        let c = self.coordinator.as_mut().expect("a coordinator first");
+        assert!(
+            c.wait_for(&needle, Duration::from_secs(60)),
+            "the coordinator never saw worker {id}:\n{}\n--- worker log:\n{}",
+            c.log_text(),
+            self.workers.last().unwrap().log_text()
+        );
+    }
+
+    pub fn worker(&mut self, id: &str) -> &mut Proc {
+        let name = format!("worker-{id}.log");
+        self.workers
+            .iter_mut()
+            .find(|w| w.log.ends_with(&name))
+            .expect("a worker of that id")
+    }
+
+    pub fn client(&self) -> zenoh::Session {
+        net::open_session(
+            &ZenohArgs {
+                connect: vec![self.endpoint()],
+                mode: Some("client".into()),
+                ..ZenohArgs::default()
+            },
+            Duration::from_secs(10),
+        )
+        .expect("a client session")
+    }
+
+    /// `uavmp ARGS --connect <this stack>`.
+    pub fn uavmp(&self, args: &[&str]) -> std::process::Output {
+        Command::new(bin("uavmp"))
+            .args(args)
+            .args(["--connect", &self.endpoint()])
+            .output()
+            .expect("uavmp runs")
+    }
+
+    pub fn logs(&self) -> String {
+        let mut s = String::new();
+        if let Some(c) = &self.coordinator {
+            s += &format!("--- {}\n{}", c.log.display(), c.log_text());
+        }
+        for w in &self.workers {
+            s += &format!("--- {}\n{}", w.log.display(), w.log_text());
+        }
+        s
+    }
+}
+
+/// One JSON answer on `key` (retried while no queryable answers, up to `timeout`).
+pub fn ask(s: &zenoh::Session, key: &str, payload: Vec<u8>, timeout: Duration) -> Value {
+    let t0 = Instant::now();
+    loop {
+        let remaining = timeout.saturating_sub(t0.elapsed()).max(Duration::from_millis(100));
+        match net::get_once(s, key, payload.clone(), remaining.min(Duration::from_secs(10))) {
+            Ok(Some(r)) => {
+                let bytes = r.unwrap_or_else(|e| e);
+                return serde_json::from_slice(&bytes)
+                    .unwrap_or_else(|e| panic!("answer on {key} is not JSON ({e}): {bytes:?}"));
+            }
+            _ if t0.elapsed() < timeout => std::thread::sleep(Duration::from_millis(100)),
+            other => panic!("no answer on {key} within {timeout:?}: {other:?}"),
+        }
+    }
+}
+
+/// Submits a mission file's text; the `{"mission_id"}` or `{"error"}` answer.
+pub fn submit(s: &zenoh::Session, text: &[u8]) -> Value {
+    ask(s, keys::SUBMIT, text.to_vec(), Duration::from_secs(30))
+}
+
+/// Polls the status until `done` (or `failed`), up to `timeout`; the last status.
+pub fn wait_done(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
+    let t0 = Instant::now();
+    loop {
+        let st = ask(s, &keys::status(id), Vec::new(), Duration::from_secs(60));
+        let state = st["state"].as_str().unwrap_or("");
+        if state == "done" || state == "failed" || t0.elapsed() > timeout {
+            return st;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// The result document of a finished mission.
+pub fn result(s: &zenoh::Session, id: &str) -> Value {
+    ask(s, &keys::result(id), Vec::new(), Duration::from_secs(60))
+}
+
+/// Runs `uavmp plan` on a mission file and returns its result.json.
+pub fn plan_in_process(mission: &Path, out: &Path) -> Value {
+    let o = Command::new(bin("uavmp"))
+        .arg("plan")
+        .arg(mission)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("uavmp plan runs");
+    assert!(
+        o.status.success(),
+        "uavmp plan failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+}
+
+/// Asserts that two result documents hold the same assignment and the same legs, in the
+/// same order, with t_f equal to 1e-9 relative.
+pub fn assert_same_plan(a: &Value, b: &Value) {
+    assert_eq!(a["assignment"], b["assignment"], "assignments differ");
+    let (la, lb) = (a["legs"].as_array().unwrap(), b["legs"].as_array().unwrap());
+    assert_eq!(la.len(), lb.len(), "leg counts differ");
+    for (x, y) in la.iter().zip(lb) {
+        for k in ["uav", "index", "from", "to"] {
+            assert_eq!(x[k], y[k], "leg field {k} differs");
+        }
+        let (tx, ty) = (
+            x["trajectory"]["t_f_s"].as_f64().unwrap(),
+            y["trajectory"]["t_f_s"].as_f64().unwrap(),
+        );
+        assert!(
+            (tx - ty).abs() <= 1e-9 * tx.abs().max(ty.abs()),
+            "t_f of {} → {}: {tx} vs {ty}",
+            x["from"],
+            x["to"]
+        );
+        assert_eq!(x["trajectory"]["status"], y["trajectory"]["status"]);
+    }
+}
+
+/// Legs of a result as (uav, index) pairs: each exactly once, in route order.
+pub fn leg_keys(r: &Value) -> Vec<(u64, u64)> {
+    r["legs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| (l["uav"].as_u64().unwrap(), l["index"].as_u64().unwrap()))
+        .collect()
+}

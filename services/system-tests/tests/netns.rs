@@ -1,0 +1,73 @@
+//! A worker in its own network namespace, joined to the host by a veth pair and reachable
+//! only over zenoh TCP, takes legs. Needs root and `ip`; elsewhere the test prints why it
+//! is skipped and passes.
+
+use std::process::Command;
+use std::time::Duration;
+use uavmp_system_tests::*;
+
+fn ip(args: &[&str]) -> bool {
+    Command::new("ip")
+        .args(args)
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+}
+
+struct Netns {
+    name: String,
+    host_if: String,
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        ip(&["link", "del", &self.host_if]);
+        ip(&["netns", "del", &self.name]);
+    }
+}
+
+#[test]
+fn a_worker_in_another_network_namespace_takes_legs() {
+    let tag = std::process::id() % 10_000;
+    let ns = Netns {
+        name: format!("uavmp-st-{tag}"),
+        host_if: format!("uvh{tag}"),
+    };
+    let peer_if = format!("uvn{tag}");
+    // A /30 per run keeps parallel runs apart.
+    let (a, b) = (tag % 250, 1 + (tag / 250) % 250);
+    let host_ip = format!("10.{b}.{a}.1");
+    let ns_ip = format!("10.{b}.{a}.2");
+    let made = ip(&["netns", "add", &ns.name])
+        && ip(&["link", "add", &ns.host_if, "type", "veth", "peer", "name", &peer_if])
+        && ip(&["link", "set", &peer_if, "netns", &ns.name])
+        && ip(&["addr", "add", &format!("{host_ip}/30"), "dev", &ns.host_if])
+        && ip(&["link", "set", &ns.host_if, "up"])
+        && ip(&["netns", "exec", &ns.name, "ip", "addr", "add", &format!("{ns_ip}/30"), "dev", &peer_if])
+        && ip(&["netns", "exec", &ns.name, "ip", "link", "set", &peer_if, "up"])
+        && ip(&["netns", "exec", &ns.name, "ip", "link", "set", "lo", "up"]);
+    if !made {
+        println!("SKIPPED: cannot make a network namespace with a veth pair here (needs root and iproute2)");
+        return;
+    }
+    let mut st = Stack::new("netns");
+    let remote_ep = format!("tcp/{host_ip}:{}", st.port);
+    st.extra_listen.push(remote_ep.clone());
+    st.start_coordinator();
+    // The namespace has no route to 127.0.0.1 of the host: only the veth address works.
+    let mut cmd = Command::new("ip");
+    cmd.args(["netns", "exec", &ns.name])
+        .arg(bin("gpm-worker"))
+        .args(["--id", "far", "--connect", &remote_ep]);
+    st.start_worker_cmd("far", cmd);
+    let s = st.client();
+    let id = submit(&s, &std::fs::read(repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")).unwrap())
+        ["mission_id"]
+        .as_str()
+        .expect("accepted")
+        .to_string();
+    let stt = wait_done(&s, &id, Duration::from_secs(300));
+    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
+    assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
+    assert!(st.worker("far").log_text().contains("4 legs solved"), "{}", st.logs());
+}

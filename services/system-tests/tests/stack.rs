@@ -1,0 +1,185 @@
+//! The stack as users run it: real coordinator and gpm-worker processes on a loopback port,
+//! missions through the zenoh front door and the `uavmp` CLI, workers and the coordinator
+//! killed mid-mission, bad input on every port. A 2-UAV, 2-target mission keeps it short.
+
+use std::time::Duration;
+use uavmp_bus::keys;
+use uavmp_system_tests::*;
+use zenoh::Wait;
+
+fn tiny() -> std::path::PathBuf {
+    repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")
+}
+
+#[test]
+fn a_mission_through_the_cli_matches_uavmp_plan() {
+    let mut st = Stack::new("cli");
+    st.start_coordinator();
+    st.start_worker("a");
+    st.start_worker("b");
+    let out = st.dir.join("remote");
+    let o = st.uavmp(&[
+        "submit",
+        tiny().to_str().unwrap(),
+        "--wait",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "submit --wait failed: {}\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        st.logs()
+    );
+    let id = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()
+        .unwrap()
+        .trim()
+        .to_string();
+    let remote: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let local = plan_in_process(&tiny(), &st.dir.join("local"));
+    assert_same_plan(&local, &remote);
+    assert_eq!(leg_keys(&remote), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
+    for k in 0..2 {
+        assert!(out.join(format!("leg-uav1-{k}.csv")).exists());
+    }
+    // status and result as separate commands
+    let o = st.uavmp(&["status", &id]);
+    assert!(o.status.success());
+    let status: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(status["state"], "done");
+    assert_eq!(status["legs_done"], 4);
+    assert_eq!(status["legs_total"], 4);
+    let o = st.uavmp(&["result", &id]);
+    assert!(o.status.success());
+    let again: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(again["legs"], remote["legs"]);
+    let o = st.uavmp(&["status", "no-such-mission"]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
+    let mut st = Stack::new("bad");
+    st.start_coordinator();
+    st.start_worker("w");
+    let s = st.client();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("malformed", b"{\"name\": \"x\", ".to_vec(), "submission"),
+        ("empty", Vec::new(), "empty submission"),
+        ("not utf-8", vec![0xff, 0xfe, 0x00, 0x41], "UTF-8"),
+        ("oversized", vec![b' '; (4 << 20) + 10], "limit"),
+        (
+            "wrong type",
+            std::fs::read_to_string(tiny())
+                .unwrap()
+                .replacen("\"lambda\": 0.5", "\"lambda\": \"half\"", 1)
+                .into_bytes(),
+            "lambda",
+        ),
+        ("a number", b"42".to_vec(), "submission"),
+    ];
+    for (what, payload, expected) in cases {
+        let v = submit(&s, &payload);
+        let e = v["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{what}: no error in {v}"));
+        assert!(e.contains(expected), "{what}: {e:?} does not mention {expected:?}");
+    }
+    let v = ask(&s, "uavmp/missions/nope/status", Vec::new(), Duration::from_secs(10));
+    assert!(v["error"].as_str().unwrap().contains("no mission"));
+    let v = ask(&s, "uavmp/missions/x/y/z", Vec::new(), Duration::from_secs(10));
+    assert!(v["error"].is_string());
+    // garbage on the internal keys: the worker's job queryable and the workers' liveliness space
+    for junk in [vec![0u8; 3], vec![0xff; 100], b"{\"leg\": 1}".to_vec()] {
+        let r = uavmp_bus::net::get_once(
+            &s,
+            &keys::worker_jobs("w"),
+            junk,
+            Duration::from_secs(10),
+        )
+        .unwrap()
+        .expect("the worker answers")
+        .unwrap();
+        let reply: uavmp_bus::LegReply = uavmp_bus::decode(&r).unwrap();
+        assert!(matches!(reply, uavmp_bus::LegReply::Rejected { .. }));
+    }
+    let token = s
+        .liveliness()
+        .declare_token("uavmp/workers/bogus-not-a-worker")
+        .wait()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    drop(token);
+    // still serving: a good mission completes with every leg
+    let v = submit(&s, &std::fs::read(tiny()).unwrap());
+    let id = v["mission_id"].as_str().expect("accepted").to_string();
+    let stt = wait_done(&s, &id, Duration::from_secs(300));
+    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
+    assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
+    let stats = ask(&s, keys::COORDINATOR_STATS, Vec::new(), Duration::from_secs(10));
+    assert!(stats["rejected_submissions"].as_u64().unwrap() >= 6, "{stats}");
+    assert!(st.coordinator.as_mut().unwrap().alive());
+    assert!(st.worker("w").alive());
+    assert!(st.worker("w").log_text().contains("jobs rejected"));
+}
+
+#[test]
+fn a_worker_killed_mid_leg_loses_no_leg() {
+    let mut st = Stack::new("kill");
+    st.start_coordinator();
+    st.start_worker("doomed");
+    let s = st.client();
+    let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
+        .as_str()
+        .expect("accepted")
+        .to_string();
+    // The first leg reaches the only worker; kill it while it solves.
+    assert!(
+        st.worker("doomed").wait_for("leg 0 of", Duration::from_secs(120)),
+        "{}",
+        st.logs()
+    );
+    st.worker("doomed").kill();
+    st.start_worker("rescuer");
+    let stt = wait_done(&s, &id, Duration::from_secs(300));
+    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
+    let r = result(&s, &id);
+    assert_eq!(leg_keys(&r), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
+    let clog = st.coordinator.as_ref().unwrap().log_text();
+    assert!(clog.contains("dispatching again"), "{clog}");
+    assert!(clog.contains("worker doomed is gone"), "{clog}");
+    let local = plan_in_process(&tiny(), &st.dir.join("local"));
+    assert_same_plan(&local, &r);
+}
+
+#[test]
+fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
+    let mut st = Stack::new("restart");
+    st.start_coordinator();
+    st.start_worker("w");
+    let s = st.client();
+    let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
+        .as_str()
+        .expect("accepted")
+        .to_string();
+    assert!(
+        st.worker("w").wait_for("leg 0 of", Duration::from_secs(120)),
+        "{}",
+        st.logs()
+    );
+    st.coordinator.as_mut().unwrap().kill();
+    std::thread::sleep(Duration::from_millis(300));
+    st.start_coordinator();
+    let clog = st.coordinator.as_ref().unwrap().log_text();
+    assert!(clog.contains(&format!("resuming mission {id}")), "{clog}");
+    let s = st.client();
+    let stt = wait_done(&s, &id, Duration::from_secs(300));
+    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
+    let r = result(&s, &id);
+    assert_eq!(leg_keys(&r), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
+    let local = plan_in_process(&tiny(), &st.dir.join("local"));
+    assert_same_plan(&local, &r);
+}

@@ -1,0 +1,85 @@
+//! Key expressions of the uavmp stack (docs/protocol.md). Mission and worker ids are single
+//! key chunks: [`valid_id`] refuses anything zenoh would read as a wildcard or a separator.
+
+/// Front door: `get` with a mission file as payload answers `{"mission_id"}` or `{"error"}`.
+pub const SUBMIT: &str = "uavmp/missions/submit";
+/// Everything under the front door (one queryable serves submit, status and result).
+pub const MISSIONS_ALL: &str = "uavmp/missions/**";
+/// Liveliness tokens of the workers: `uavmp/workers/<worker id>`.
+pub const WORKERS_ALL: &str = "uavmp/workers/*";
+/// Coordinator counters (`{"rejected_internal", "rejected_submissions", ...}`).
+pub const COORDINATOR_STATS: &str = "uavmp/coordinator/stats";
+
+pub fn status(mission_id: &str) -> String {
+    format!("uavmp/missions/{mission_id}/status")
+}
+pub fn result(mission_id: &str) -> String {
+    format!("uavmp/missions/{mission_id}/result")
+}
+pub fn events(mission_id: &str) -> String {
+    format!("uavmp/missions/{mission_id}/events")
+}
+/// Liveliness token of a worker.
+pub fn worker(worker_id: &str) -> String {
+    format!("uavmp/workers/{worker_id}")
+}
+/// Queryable of a worker that takes one leg job per query (bincode [`crate::LegJob`] in,
+/// bincode [`crate::LegReply`] out).
+pub fn worker_jobs(worker_id: &str) -> String {
+    format!("uavmp/jobs/{worker_id}")
+}
+
+/// What a query on the front door asks for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FrontDoor<'a> {
+    Submit,
+    Status(&'a str),
+    Result(&'a str),
+    /// A key under `uavmp/missions/` that names nothing.
+    Unknown,
+}
+
+pub fn front_door(key: &str) -> FrontDoor<'_> {
+    if key == SUBMIT {
+        return FrontDoor::Submit;
+    }
+    let Some(rest) = key.strip_prefix("uavmp/missions/") else {
+        return FrontDoor::Unknown;
+    };
+    match rest.split_once('/') {
+        Some((id, "status")) if valid_id(id) => FrontDoor::Status(id),
+        Some((id, "result")) if valid_id(id) => FrontDoor::Result(id),
+        _ => FrontDoor::Unknown,
+    }
+}
+
+/// The worker id of a liveliness key `uavmp/workers/<id>`.
+pub fn worker_of(key: &str) -> Option<&str> {
+    key.strip_prefix("uavmp/workers/").filter(|id| valid_id(id))
+}
+
+/// 1–64 characters of `[A-Za-z0-9_.-]`.
+pub fn valid_id(id: &str) -> bool {
+    !id.is_empty()
+        && id.len() <= 64
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-' || b == b'.')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn front_door_keys_are_told_apart() {
+        assert_eq!(front_door(SUBMIT), FrontDoor::Submit);
+        assert_eq!(front_door(&status("m1")), FrontDoor::Status("m1"));
+        assert_eq!(front_door(&result("m-2.x")), FrontDoor::Result("m-2.x"));
+        assert_eq!(front_door("uavmp/missions/m1/other"), FrontDoor::Unknown);
+        assert_eq!(front_door("uavmp/missions/*/status"), FrontDoor::Unknown);
+        assert_eq!(front_door("uavmp/missions/a/b/status"), FrontDoor::Unknown);
+        assert_eq!(worker_of(&worker("w1")), Some("w1"));
+        assert_eq!(worker_of("uavmp/workers/**"), None);
+    }
+}

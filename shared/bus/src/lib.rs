@@ -1,0 +1,15 @@
+//! The one place where uavmp's planner processes meet their carriers: every message type
+//! (`msg`), the binary codec of internal messages (`codec`), the key expressions (`keys`)
+//! and the zenoh carrier (`net`). The stage libraries know nothing of this crate.
+//! Protocol: docs/protocol.md.
+
+pub mod codec;
+pub mod keys;
+pub mod msg;
+pub mod net;
+
+pub use codec::{CodecError, MAX_MESSAGE_BYTES, decode, encode};
+pub use msg::{
+    Event, LegDone, LegJob, LegReply, StatusReply, SubmitReply, WireNode, error_json,
+};
+pub use net::{BusError, ZenohArgs, open_session};

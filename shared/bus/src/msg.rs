@@ -1,0 +1,185 @@
+//! Every message of the planner processes, defined once. Internal messages (leg jobs and
+//! their replies) travel bincode-encoded (`codec`); front-door documents are JSON.
+
+use serde::{Deserialize, Serialize};
+use uavmp_pipeline::PlannedLeg;
+
+/// A graph node on the wire (`uavmp_paths::Node`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WireNode {
+    Entry(u32),
+    Target(u32),
+    Exit(u32),
+}
+
+impl From<uavmp_paths::Node> for WireNode {
+    fn from(n: uavmp_paths::Node) -> Self {
+        use uavmp_paths::Node;
+        match n {
+            Node::Entry(i) => WireNode::Entry(i),
+            Node::Target(i) => WireNode::Target(i),
+            Node::Exit(i) => WireNode::Exit(i),
+        }
+    }
+}
+
+impl From<WireNode> for uavmp_paths::Node {
+    fn from(n: WireNode) -> Self {
+        use uavmp_paths::Node;
+        match n {
+            WireNode::Entry(i) => Node::Entry(i),
+            WireNode::Target(i) => Node::Target(i),
+            WireNode::Exit(i) => Node::Exit(i),
+        }
+    }
+}
+
+/// One GPM leg to solve: the mission it belongs to (its validated JSON text, so that a
+/// worker needs nothing else), which leg, and the options that fix its numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LegJob {
+    pub mission_id: String,
+    /// Position of the leg in the mission's list of legs.
+    pub leg: u32,
+    /// 1 for the first dispatch, +1 for each re-dispatch.
+    pub attempt: u32,
+    pub mission_json: String,
+    pub uav: u32,
+    /// Position of the leg in the UAV's route.
+    pub index: u32,
+    pub from: WireNode,
+    pub to: WireNode,
+    /// Initial guess name (si, bi, vi, ci, cr).
+    pub guess: String,
+}
+
+impl LegJob {
+    pub fn new(
+        mission_id: &str,
+        leg: u32,
+        attempt: u32,
+        mission_json: &str,
+        l: &PlannedLeg,
+        guess: &str,
+    ) -> Self {
+        LegJob {
+            mission_id: mission_id.into(),
+            leg,
+            attempt,
+            mission_json: mission_json.into(),
+            uav: l.uav,
+            index: l.index as u32,
+            from: l.from.into(),
+            to: l.to.into(),
+            guess: guess.into(),
+        }
+    }
+}
+
+/// A solved leg: the pipeline's `LegResult` as JSON text (the result document embeds it
+/// verbatim, so it is identical to the one `uavmp plan` writes).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LegDone {
+    pub mission_id: String,
+    pub leg: u32,
+    pub attempt: u32,
+    pub worker: String,
+    pub leg_json: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum LegReply {
+    Done(LegDone),
+    /// The worker could not take the job (bad message, unknown leg, solver panic).
+    Rejected { reason: String },
+}
+
+/// Front door: the answer to a submission.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SubmitReply {
+    pub mission_id: String,
+}
+
+/// Front door: `uavmp/missions/<id>/status`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatusReply {
+    /// `planning`, `running`, `done` or `failed`.
+    pub state: String,
+    pub legs_done: usize,
+    pub legs_total: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// Published on `uavmp/missions/<id>/events` as JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// `accepted`, `planned`, `leg_done`, `redispatched`, `done` or `failed`.
+    pub event: String,
+    pub mission_id: String,
+    pub legs_done: usize,
+    pub legs_total: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
+}
+
+/// `{"error": "..."}` as bytes.
+pub fn error_json(message: &str) -> Vec<u8> {
+    serde_json::to_vec(&serde_json::json!({ "error": message })).expect("a string map encodes")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::{CodecError, decode, encode};
+
+    fn job() -> LegJob {
+        LegJob {
+            mission_id: "m1".into(),
+            leg: 3,
+            attempt: 1,
+            mission_json: "{}".into(),
+            uav: 2,
+            index: 1,
+            from: WireNode::Target(4),
+            to: WireNode::Exit(2),
+            guess: "ci".into(),
+        }
+    }
+
+    #[test]
+    fn messages_round_trip() {
+        let j = job();
+        assert_eq!(decode::<LegJob>(&encode(&j).unwrap()).unwrap(), j);
+        let r = LegReply::Done(LegDone {
+            mission_id: "m1".into(),
+            leg: 3,
+            attempt: 2,
+            worker: "w".into(),
+            leg_json: "{\"a\":1}".into(),
+        });
+        assert_eq!(decode::<LegReply>(&encode(&r).unwrap()).unwrap(), r);
+    }
+
+    #[test]
+    fn garbage_is_refused_not_panicked_on() {
+        let mut bytes = encode(&job()).unwrap();
+        assert!(matches!(
+            decode::<LegJob>(&bytes[..bytes.len() / 2]),
+            Err(CodecError::Decode(_))
+        ));
+        bytes.push(0);
+        assert!(matches!(
+            decode::<LegJob>(&bytes),
+            Err(CodecError::Trailing(1))
+        ));
+        // A length prefix that claims ~2^60 bytes must hit the limit, not the allocator.
+        let hostile = [0x05, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x0f, 0x41];
+        assert!(decode::<LegJob>(&hostile).is_err());
+        for n in 0..64u8 {
+            let noise: Vec<u8> = (0..200u32).map(|i| (i as u8).wrapping_mul(n) ^ n).collect();
+            let _ = decode::<LegJob>(&noise);
+            let _ = decode::<LegReply>(&noise);
+        }
+    }
+}

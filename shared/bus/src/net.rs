@@ -1,0 +1,140 @@
+//! The zenoh carrier: session configuration as the zenoh tools take it (`--zenoh-config
+//! FILE`, `--connect ENDPOINT`, `--listen ENDPOINT`), multicast scouting always off unless
+//! a config file says otherwise, and the error type that crosses threads.
+
+use std::path::PathBuf;
+use zenoh::Wait;
+
+/// Any failure of the carrier. zenoh's own error is `Box<dyn Error + Send + Sync>`; it is
+/// kept as text so that this type is `Send + Sync` and `'static` everywhere.
+#[derive(Debug, thiserror::Error)]
+pub enum BusError {
+    #[error("zenoh config: {0}")]
+    Config(String),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error(transparent)]
+    Codec(#[from] crate::codec::CodecError),
+    #[error("{0}")]
+    Other(String),
+}
+
+impl BusError {
+    pub fn zenoh(e: impl std::fmt::Display) -> Self {
+        BusError::Zenoh(e.to_string())
+    }
+}
+
+/// Zenoh options of every uavmp process, named as in the zenoh tools.
+#[derive(Debug, Clone, Default)]
+pub struct ZenohArgs {
+    /// A zenoh JSON5 config file.
+    pub config: Option<PathBuf>,
+    /// Endpoints to connect to (`tcp/HOST:PORT`); replace the file's.
+    pub connect: Vec<String>,
+    /// Endpoints to listen on; replace the file's.
+    pub listen: Vec<String>,
+    /// `peer`, `client` or `router`; replaces the file's.
+    pub mode: Option<String>,
+}
+
+fn json_list(items: &[String]) -> String {
+    serde_json::to_string(items).expect("strings encode")
+}
+
+impl ZenohArgs {
+    /// The session config: the file (or zenoh's defaults), then the command line.
+    pub fn config(&self) -> Result<zenoh::Config, BusError> {
+        let mut c = match &self.config {
+            Some(path) => zenoh::Config::from_file(path)
+                .map_err(|e| BusError::Config(format!("{}: {e}", path.display())))?,
+            None => {
+                let mut c = zenoh::Config::default();
+                c.insert_json5("scouting/multicast/enabled", "false")
+                    .map_err(|e| BusError::Config(e.to_string()))?;
+                c
+            }
+        };
+        let mut set = |key: &str, value: String| {
+            c.insert_json5(key, &value)
+                .map_err(|e| BusError::Config(format!("{key} = {value}: {e}")))
+        };
+        if let Some(mode) = &self.mode {
+            set("mode", serde_json::to_string(mode).expect("a string encodes"))?;
+        }
+        if !self.connect.is_empty() {
+            set("connect/endpoints", json_list(&self.connect))?;
+        }
+        if !self.listen.is_empty() {
+            set("listen/endpoints", json_list(&self.listen))?;
+        }
+        Ok(c)
+    }
+}
+
+/// Opens a session, retrying for up to `patience` while the endpoints it connects to are
+/// not up yet (a worker may start before the coordinator).
+pub fn open_session(
+    args: &ZenohArgs,
+    patience: std::time::Duration,
+) -> Result<zenoh::Session, BusError> {
+    let deadline = std::time::Instant::now() + patience;
+    loop {
+        match zenoh::open(args.config()?).wait() {
+            Ok(s) => return Ok(s),
+            Err(e) if std::time::Instant::now() >= deadline => return Err(BusError::zenoh(e)),
+            Err(_) => std::thread::sleep(std::time::Duration::from_millis(200)),
+        }
+    }
+}
+
+/// The payload of a query or sample as bytes.
+pub fn bytes_of(p: Option<&zenoh::bytes::ZBytes>) -> Vec<u8> {
+    p.map(|b| b.to_bytes().into_owned()).unwrap_or_default()
+}
+
+/// Sends `payload` to `key` with `get` and returns the first reply's payload (an error
+/// reply's payload as `Err`), or `Ok(None)` when no reply came within `timeout`.
+pub fn get_once(
+    session: &zenoh::Session,
+    key: &str,
+    payload: Vec<u8>,
+    timeout: std::time::Duration,
+) -> Result<Option<Result<Vec<u8>, Vec<u8>>>, BusError> {
+    let rx = session
+        .get(key)
+        .payload(payload)
+        .timeout(timeout)
+        .wait()
+        .map_err(BusError::zenoh)?;
+    match rx.recv() {
+        Ok(reply) => Ok(Some(match reply.result() {
+            Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+            Err(e) => Err(e.payload().to_bytes().into_owned()),
+        })),
+        Err(_) => Ok(None),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_line_overrides_are_applied() {
+        let a = ZenohArgs {
+            connect: vec!["tcp/127.0.0.1:1".into()],
+            listen: vec!["tcp/127.0.0.1:0".into()],
+            mode: Some("client".into()),
+            ..ZenohArgs::default()
+        };
+        let c = a.config().unwrap();
+        let text = format!("{c}");
+        assert!(text.contains("tcp/127.0.0.1:1"), "{text}");
+        let bad = ZenohArgs {
+            mode: Some("sideways".into()),
+            ..ZenohArgs::default()
+        };
+        assert!(bad.config().is_err());
+    }
+}
