@@ -119,17 +119,6 @@ pub fn read_samples(path: &Path) -> Result<Vec<Sample>, ExperimentError> {
     Ok(text.lines().skip(1).filter_map(Sample::parse).collect())
 }
 
-fn flown_length(d: &uavmp_gpm::Trajectory) -> f64 {
-    d.x.windows(2)
-        .map(|w| {
-            ((w[1][0] - w[0][0]).powi(2)
-                + (w[1][1] - w[0][1]).powi(2)
-                + (w[1][2] - w[0][2]).powi(2))
-            .sqrt()
-        })
-        .sum()
-}
-
 fn run_sample(
     leg: &RandomLeg,
     id: usize,
@@ -180,7 +169,7 @@ fn run_sample(
         qps: out.iterations,
         gpm_ms: run.solve_ms,
         end_error_m: out.verification.final_position_error_m,
-        flown_length_m: flown_length(&run.solution.verification.dense),
+        flown_length_m: run.flown_length_m(),
     }
 }
 

@@ -13,7 +13,7 @@ use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::GuessKind;
 use uavmp_paths::mission_graph;
 use uavmp_pipeline::assignment::assign;
-use uavmp_pipeline::legs::{LegRun, solve_leg_from};
+use uavmp_pipeline::legs::solve_leg_from;
 use uavmp_pipeline::plan::legs_of;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -22,14 +22,6 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
-}
-
-/// Length flown by the verified (integrated) trajectory.
-fn flown_length(run: &LegRun) -> f64 {
-    let d = &run.solution.verification.dense;
-    d.x.windows(2)
-        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
-        .sum()
 }
 
 struct Row {
@@ -45,7 +37,10 @@ struct Row {
 
 fn main() {
     let only = std::env::var("GUESS_BENCH_ONLY").unwrap_or_default();
-    let per_class: usize = std::env::var("GUESS_BENCH_PER_CLASS").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
+    let per_class: usize = std::env::var("GUESS_BENCH_PER_CLASS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5);
     let opts = LegOptions::default();
     let mut rows: Vec<(usize, Row)> = Vec::new();
     let mut leg_id = 0;
@@ -54,20 +49,53 @@ fn main() {
         let edges = mission_graph(&m);
         let a = assign(&m, &edges, 1.0, 1).unwrap();
         println!("article mission legs (our assignment), GPM from each guess:");
-        println!("{:<22} {:>5} {:>15} {:>9} {:>5} {:>9} {:>9} {:>7}", "leg", "guess", "status", "t_f s", "QPs", "solve ms", "end err", "ratio");
+        println!(
+            "{:<22} {:>5} {:>15} {:>9} {:>5} {:>9} {:>9} {:>7}",
+            "leg", "guess", "status", "t_f s", "QPs", "solve ms", "end err", "ratio"
+        );
         for (uav, _, from, to) in legs_of(&m, &a) {
-            let e = edges.iter().find(|e| e.spec.from == from && e.spec.to == to).unwrap();
+            let e = edges
+                .iter()
+                .find(|e| e.spec.from == from && e.spec.to == to)
+                .unwrap();
             let ac = m.aircraft_type(&e.spec.aircraft);
             for kind in GuessKind::ALL {
-                let run = solve_leg_from(kind, &e.spec.from_state, &e.spec.to_state, &m.obstacles, &ac, e.result.as_ref().ok(), &opts).unwrap();
+                let run = solve_leg_from(
+                    kind,
+                    &e.spec.from_state,
+                    &e.spec.to_state,
+                    &m.obstacles,
+                    &ac,
+                    e.result.as_ref().ok(),
+                    &opts,
+                )
+                .unwrap();
                 let out = run.output();
-                let ratio = run.guess.length_m / flown_length(&run);
+                let ratio = run.guess.length_m / run.flown_length_m();
                 println!(
                     "{:<22} {:>5} {:>15} {:>9.3} {:>5} {:>9.0} {:>9.2} {:>7.3}",
-                    format!("UAV{uav} {from}→{to}"), kind.name(), out.status, out.t_f_s, out.iterations, out.solve_ms,
-                    out.verification.final_position_error_m, ratio
+                    format!("UAV{uav} {from}→{to}"),
+                    kind.name(),
+                    out.status,
+                    out.t_f_s,
+                    out.iterations,
+                    out.solve_ms,
+                    out.verification.final_position_error_m,
+                    ratio
                 );
-                rows.push((leg_id, Row { class: "paper".into(), kind, converged: out.status == "converged", t_f: out.t_f_s, qps: out.iterations, ms: out.solve_ms, err_m: out.verification.final_position_error_m, ratio }));
+                rows.push((
+                    leg_id,
+                    Row {
+                        class: "paper".into(),
+                        kind,
+                        converged: out.status == "converged",
+                        t_f: out.t_f_s,
+                        qps: out.iterations,
+                        ms: out.solve_ms,
+                        err_m: out.verification.final_position_error_m,
+                        ratio,
+                    },
+                ));
             }
             leg_id += 1;
         }
@@ -78,10 +106,31 @@ fn main() {
         for class in LegClass::ALL {
             for leg in random_legs(class, per_class, 1, &ac) {
                 for kind in GuessKind::ALL {
-                    let run = solve_leg_from(kind, &leg.from, &leg.to, &leg.obstacles, &ac, Some(&leg.cbc), &opts).unwrap();
+                    let run = solve_leg_from(
+                        kind,
+                        &leg.from,
+                        &leg.to,
+                        &leg.obstacles,
+                        &ac,
+                        Some(&leg.cbc),
+                        &opts,
+                    )
+                    .unwrap();
                     let out = run.output();
-                    let ratio = run.guess.length_m / flown_length(&run);
-                    rows.push((leg_id, Row { class: class.name().into(), kind, converged: out.status == "converged", t_f: out.t_f_s, qps: out.iterations, ms: out.solve_ms, err_m: out.verification.final_position_error_m, ratio }));
+                    let ratio = run.guess.length_m / run.flown_length_m();
+                    rows.push((
+                        leg_id,
+                        Row {
+                            class: class.name().into(),
+                            kind,
+                            converged: out.status == "converged",
+                            t_f: out.t_f_s,
+                            qps: out.iterations,
+                            ms: out.solve_ms,
+                            err_m: out.verification.final_position_error_m,
+                            ratio,
+                        },
+                    ));
                 }
                 leg_id += 1;
                 eprint!(".");
@@ -97,8 +146,13 @@ fn main() {
             *b = b.min(r.t_f);
         }
     }
-    println!("\nper class and guess: converged, reached best (t_f within 0.1 s of the best found), median solve ms, median QPs, median end error m, median guess/flown length");
-    println!("{:<6} {:>5} {:>11} {:>11} {:>9} {:>6} {:>9} {:>7}", "class", "guess", "converged", "best", "solve ms", "QPs", "end err", "ratio");
+    println!(
+        "\nper class and guess: converged, reached best (t_f within 0.1 s of the best found), median solve ms, median QPs, median end error m, median guess/flown length"
+    );
+    println!(
+        "{:<6} {:>5} {:>11} {:>11} {:>9} {:>6} {:>9} {:>7}",
+        "class", "guess", "converged", "best", "solve ms", "QPs", "end err", "ratio"
+    );
     let classes: Vec<String> = {
         let mut c: Vec<String> = rows.iter().map(|(_, r)| r.class.clone()).collect();
         c.dedup();
@@ -106,21 +160,41 @@ fn main() {
     };
     for class in &classes {
         for kind in GuessKind::ALL {
-            let sel: Vec<&(usize, Row)> = rows.iter().filter(|(_, r)| &r.class == class && r.kind == kind).collect();
+            let sel: Vec<&(usize, Row)> = rows
+                .iter()
+                .filter(|(_, r)| &r.class == class && r.kind == kind)
+                .collect();
             let n = sel.len();
             let conv = sel.iter().filter(|(_, r)| r.converged).count();
-            let at_best = sel.iter().filter(|(id, r)| r.converged && best.get(id).is_some_and(|b| r.t_f <= b + 0.1)).count();
+            let at_best = sel
+                .iter()
+                .filter(|(id, r)| r.converged && best.get(id).is_some_and(|b| r.t_f <= b + 0.1))
+                .count();
             println!(
                 "{:<6} {:>5} {:>5}/{:<5} {:>5}/{:<5} {:>9.0} {:>6.0} {:>9.2} {:>7.3}",
-                class, kind.name(), conv, n, at_best, n,
+                class,
+                kind.name(),
+                conv,
+                n,
+                at_best,
+                n,
                 median(sel.iter().map(|(_, r)| r.ms).collect()),
                 median(sel.iter().map(|(_, r)| r.qps as f64).collect()),
-                median(sel.iter().filter(|(_, r)| r.converged).map(|(_, r)| r.err_m).collect()),
+                median(
+                    sel.iter()
+                        .filter(|(_, r)| r.converged)
+                        .map(|(_, r)| r.err_m)
+                        .collect()
+                ),
                 median(sel.iter().map(|(_, r)| r.ratio).collect()),
             );
         }
     }
-    let ci: Vec<&Row> = rows.iter().map(|(_, r)| r).filter(|r| r.kind == GuessKind::Ci).collect();
+    let ci: Vec<&Row> = rows
+        .iter()
+        .map(|(_, r)| r)
+        .filter(|r| r.kind == GuessKind::Ci)
+        .collect();
     let ci_random: Vec<&&Row> = ci.iter().filter(|r| r.class != "paper").collect();
     println!(
         "\nCI overall: median solve {:.0} ms per leg, median end error {:.2} m, converged on {}/{} random legs",

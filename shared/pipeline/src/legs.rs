@@ -193,6 +193,19 @@ pub fn solve_leg_from(
 }
 
 impl LegRun {
+    /// Length flown by the verified (independently integrated) trajectory, m.
+    pub fn flown_length_m(&self) -> f64 {
+        let x = &self.solution.verification.dense.x;
+        x.windows(2)
+            .map(|w| {
+                ((w[1][0] - w[0][0]).powi(2)
+                    + (w[1][1] - w[0][1]).powi(2)
+                    + (w[1][2] - w[0][2]).powi(2))
+                .sqrt()
+            })
+            .sum()
+    }
+
     pub fn output(&self) -> LegOutput {
         let s = &self.solution;
         let v = &s.verification;
