@@ -15,6 +15,24 @@ fn main() {
     {
         opts.sqp.qp_tol = t;
     }
+    if let Some(e) = std::env::var("GPM_PENALTY")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    {
+        opts.sqp.control_penalty = vec![e, e, 0.0];
+    }
+    if std::env::var("GPM_NO_ACTIVE_SET").is_ok() {
+        opts.sqp.active_set_qps = false;
+    }
+    if let Some(n) = std::env::var("GPM_N").ok().and_then(|s| s.parse().ok()) {
+        opts.points_per_interval = n;
+    }
+    if let Some(h) = std::env::var("GPM_MAX_INTERVAL")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        opts.max_interval_s = h;
+    }
     if let Some(m) = std::env::var("GPM_MARGIN")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -22,19 +40,25 @@ fn main() {
         opts.duration_margin = m;
     }
     println!(
-        "settings: {} LG points per interval, intervals ≤ {} s at {}× the guessed duration, QP tol {:e}",
-        opts.points_per_interval, opts.max_interval_s, opts.duration_margin, opts.sqp.qp_tol
+        "settings: {} LG points per interval, intervals ≤ {} s at {}× the guessed duration, QP tol {:e}, control penalty {:?}, active-set QPs {}",
+        opts.points_per_interval,
+        opts.max_interval_s,
+        opts.duration_margin,
+        opts.sqp.qp_tol,
+        opts.sqp.control_penalty,
+        opts.sqp.active_set_qps
     );
     let pick: Option<Vec<usize>> = std::env::var("GPM_LEGS")
         .ok()
         .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect());
     println!(
-        "{:<22} {:>5} {:>9} {:<11} {:>4} {:>6} {:>5} {:>8} {:>7} {:>9} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6}",
+        "{:<22} {:>5} {:>9} {:<11} {:>4} {:>4} {:>6} {:>5} {:>8} {:>7} {:>9} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6}",
         "leg",
         "mesh",
         "t_f s",
         "status",
         "QPs",
+        "AS",
         "el/reg",
         "IPM",
         "time ms",
@@ -64,13 +88,14 @@ fn main() {
             uavmp_gpm::SolveStatus::Infeasible { .. } => "infeasible".to_string(),
         };
         println!(
-            "{:<22} {:>2}x{:<2} {:>9.3} {:<11} {:>4} {:>6} {:>5} {:>8.0} {:>7.1} {:>9.2} {:>8.3} {:>9.1} {:>8.0} {:>6.1} {:>6.2} {:>6.1}",
+            "{:<22} {:>2}x{:<2} {:>9.3} {:<11} {:>4} {:>4} {:>6} {:>5} {:>8.0} {:>7.1} {:>9.2} {:>8.3} {:>9.1} {:>8.0} {:>6.1} {:>6.2} {:>6.1}",
             leg.name,
             s.gpm.intervals.len(),
             s.gpm.intervals[0].u.len(),
             s.gpm.t_f,
             status,
             st.qps,
+            st.active_set_qps,
             format!("{}/{}", st.elastic_qps, st.regularised_retries),
             st.ipm_iterations,
             ms,

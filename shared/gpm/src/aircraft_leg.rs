@@ -245,6 +245,14 @@ pub fn straight_line_guess(start: &StateRad, end: &StateRad, end_course: f64) ->
     }
 }
 
+/// ε of the control penalty ε·∫((α̇/0.1)² + (μ̇/0.1)²) d(t/t_f) added to t_f/100 s (the
+/// scaled objective) for the legs. α̇ and μ̇ enter the dynamics linearly, so without it the
+/// singular arcs are flat directions of the NLP: the SQP drifts along them (slow tails) and
+/// the node controls chatter, which the verification then sees as end error between nodes.
+/// Measured on the 8 article legs: t_f rises by ≤ 0.006 s, the worst end error drops from
+/// 14.5 m to 4.8 m. The throttle is not penalised.
+pub const LEG_CONTROL_PENALTY: [f64; 3] = [1e-2, 1e-2, 0.0];
+
 /// How a leg is meshed and solved.
 #[derive(Debug, Clone)]
 pub struct LegOptions {
@@ -268,7 +276,10 @@ impl Default for LegOptions {
             min_intervals: 4,
             duration_margin: 1.1,
             obstacle_margin_m: 50.0,
-            sqp: SqpSettings::default(),
+            sqp: SqpSettings {
+                control_penalty: LEG_CONTROL_PENALTY.to_vec(),
+                ..SqpSettings::default()
+            },
             integration: IntegrationSettings::default(),
         }
     }

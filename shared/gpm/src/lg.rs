@@ -80,6 +80,11 @@ pub struct LgInterval {
     pub d: Vec<f64>,
     pub bary_state: Vec<f64>,
     pub bary_control: Vec<f64>,
+    /// L_l(1): the state interpolant's value at τ = 1 from the support values. Because the
+    /// N-point Gauss rule integrates the degree-(N−1) derivative of that interpolant exactly,
+    /// Σ_k w_k (D X)_k = X(1) − X0; so with the defects satisfied the Gauss-quadrature end
+    /// state X0 + Σ_k w_k·(h/2)f_k equals Σ_l end_l X_l, a linear row with N + 1 entries.
+    pub end: Vec<f64>,
 }
 
 impl LgInterval {
@@ -103,6 +108,7 @@ impl LgInterval {
             d[(k - 1) * (n + 1) + k] = diag;
         }
         let bary_control = barycentric_weights(&x);
+        let end = basis(&support, &b, 1.0);
         LgInterval {
             n,
             support,
@@ -110,6 +116,7 @@ impl LgInterval {
             d,
             bary_state: b,
             bary_control,
+            end,
         }
     }
 
@@ -217,6 +224,18 @@ mod tests {
                         "n={n} p={p} k={k}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn end_row_equals_quadrature_of_the_derivative() {
+        for n in [1usize, 3, 8, 12] {
+            let iv = LgInterval::new(n);
+            for l in 0..=n {
+                let q: f64 = (1..=n).map(|k| iv.weights[k - 1] * iv.d(k, l)).sum();
+                let want = iv.end[l] - if l == 0 { 1.0 } else { 0.0 };
+                assert!((q - want).abs() < 1e-11, "n={n} l={l}: {q} vs {want}");
             }
         }
     }

@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod eigen;
+mod eqp;
 pub mod lg;
 pub mod problem;
 pub mod solution;

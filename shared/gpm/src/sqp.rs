@@ -37,6 +37,11 @@ pub struct SqpSettings {
     pub reuse_qp: bool,
     /// Spend the first QP on multiplier estimates only (its step is discarded).
     pub multiplier_start: bool,
+    /// ε_i of [`Transcription::set_control_penalty`] per control (empty: none).
+    pub control_penalty: Vec<f64>,
+    /// Try each QP first on the previous QP's active set (one KKT factorisation, accepted
+    /// only if it solves the full QP), falling back to Clarabel.
+    pub active_set_qps: bool,
     pub verbose: bool,
 }
 
@@ -54,6 +59,8 @@ impl Default for SqpSettings {
             qp_tol: 1e-7,
             reuse_qp: true,
             multiplier_start: true,
+            control_penalty: Vec::new(),
+            active_set_qps: true,
             verbose: false,
         }
     }
@@ -83,6 +90,10 @@ pub struct SolveStats {
     pub line_search_failures: usize,
     pub ipm_iterations: usize,
     pub qp_rebuilds: usize,
+    /// QPs solved on the previous QP's active set by one KKT factorisation (accepted because
+    /// they satisfied the full QP's optimality conditions), and attempts that did not.
+    pub active_set_qps: usize,
+    pub active_set_rejections: usize,
     pub time_s: f64,
     pub qp_time_s: f64,
     pub n_variables: usize,
@@ -216,6 +227,7 @@ struct QpResult {
     status: SolverStatus,
     x: Vec<f64>,
     z: Vec<f64>,
+    s: Vec<f64>,
     iterations: usize,
 }
 
@@ -288,6 +300,7 @@ fn solve_qp(
             status: SolverStatus::NumericalError,
             x: vec![],
             z: vec![],
+            s: vec![],
             iterations: 0,
         };
     }
@@ -298,8 +311,43 @@ fn solve_qp(
         status: s.status,
         x: s.x.clone(),
         z: s.z.clone(),
+        s: s.s.clone(),
         iterations: s.iterations as usize,
     }
+}
+
+/// Diagnostic: nnz of the LDLᵀ factor of the QP's KKT matrix under Clarabel's own AMD
+/// ordering (logical factorisation only), with its dimension and nnz of the upper triangle.
+fn kkt_fill(qp: &Qp) -> (usize, usize, usize) {
+    let n = qp.nvar;
+    let m = qp.m_eq + qp.m_in;
+    let dim = n + m;
+    let mut cols: Vec<Vec<usize>> = vec![Vec::new(); dim];
+    for (&r, &c) in qp.p.r.iter().zip(&qp.p.c) {
+        cols[c].push(r);
+    }
+    for (&r, &c) in qp.a.r.iter().zip(&qp.a.c) {
+        cols[n + r].push(c);
+    }
+    for (i, col) in cols.iter_mut().enumerate() {
+        col.push(i);
+        col.sort_unstable();
+        col.dedup();
+    }
+    let mut colptr = vec![0usize];
+    let mut rowval = Vec::new();
+    for col in &cols {
+        rowval.extend_from_slice(col);
+        colptr.push(rowval.len());
+    }
+    let nnz = rowval.len();
+    let k = CscMatrix::new(dim, dim, colptr, rowval, vec![1.0; nnz]);
+    let opts = clarabel::qdldl::QDLDLSettingsBuilder::default()
+        .logical(true)
+        .build()
+        .unwrap();
+    let f = clarabel::qdldl::QDLDLFactorisation::new(&k, Some(opts)).expect("kkt");
+    (dim, nnz, f.nnzL())
 }
 
 fn qp_ok(s: SolverStatus) -> bool {
@@ -309,7 +357,7 @@ fn qp_ok(s: SolverStatus) -> bool {
 /// The solver state between iterations.
 struct Iterate {
     z: Vec<f64>,
-    /// Multipliers of the defect and quadrature rows.
+    /// Multipliers of the defect and end-state rows.
     y: Vec<f64>,
     /// Multipliers of all path constraints (node-major), zero where no row was in the QP.
     zp: Vec<f64>,
@@ -376,10 +424,8 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let mut zeta = vec![0.0; np];
         let mut mu = vec![0.0; n];
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
-            let w = lay.ivs[j].weights[k - 1];
-            for i in 0..n {
-                mu[i] = it.y[node * n + i] + w * it.y[q0 + j * n + i];
-            }
+            // The end-state rows are linear: only the defects carry curvature.
+            mu.copy_from_slice(&it.y[node * n..(node + 1) * n]);
             zeta.copy_from_slice(&it.zp[node * np..(node + 1) * np]);
             let mut h = self.node_hessian(z, node, &lins[node], &mu, &zeta);
             crate::eigen::project_psd(&mut h, nb, s.hessian_clip_rel, s.mirror_negative_curvature);
@@ -393,9 +439,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             }
         }
         for v in 0..nvar {
-            p.push(v, v, s.hessian_reg);
+            p.push(v, v, s.hessian_reg + 2.0 * self.quad_obj[v]);
         }
-        let mut q = self.obj.clone();
+        let mut q = self.objective_gradient(z);
         // Constraint rows.
         let mut a = Triplets::default();
         let mut b = Vec::new();
@@ -422,23 +468,12 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             }
         }
         for (j, iv) in lay.ivs.iter().enumerate() {
-            let half = 0.5 * lay.frac[j];
-            let first = lay.nodes.iter().position(|&(jj, _)| jj == j).unwrap();
             for i in 0..n {
                 let r = q0 + j * n + i;
                 a.push(r, lay.x_end(j) + i, 1.0);
-                a.push(r, lay.x(j, 0) + i, -1.0);
-                let mut ft = 0.0;
-                for k in 1..=iv.n {
-                    let lin = &lins[first + k - 1];
-                    let w = iv.weights[k - 1];
-                    let base = lay.x(j, k);
-                    for &(ri, c) in self.jf_pat.iter().filter(|(ri, _)| *ri == i) {
-                        a.push(r, base + c, -half * t * w * lin.jf[ri * nz + c]);
-                    }
-                    ft += w * lin.f[i];
+                for l in 0..=iv.n {
+                    a.push(r, lay.x(j, l) + i, -iv.end[l]);
                 }
-                a.push(r, lay.t, -half * ft);
                 b.push(-res.eq[r]);
             }
         }
@@ -533,6 +568,27 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
     }
 }
 
+impl<'a, P: OcpProblem> Transcription<'a, P> {
+    /// Identities of a QP's inequality rows in `build_qp`'s order (path rows, then per
+    /// variable its lower and upper bound row), stable across QPs whose row sets differ.
+    fn ineq_ids(&self, path_rows: &[usize]) -> Vec<u64> {
+        let mut ids: Vec<u64> = path_rows.iter().map(|&g| (1u64 << 62) | g as u64).collect();
+        for v in 0..self.lay.nvar {
+            let bd = self.bounds[v];
+            if bd.lo == bd.hi {
+                continue;
+            }
+            if bd.lo.is_finite() || v == self.lay.t {
+                ids.push((v as u64) << 1);
+            }
+            if bd.hi.is_finite() || v == self.lay.t {
+                ids.push(((v as u64) << 1) | 1);
+            }
+        }
+        ids
+    }
+}
+
 /// Filter of (θ, φ) pairs already margined; a trial must beat every entry in θ or in φ.
 struct Filter {
     entries: Vec<(f64, f64)>,
@@ -565,7 +621,9 @@ fn take_duals(it: &mut Iterate, zq: &[f64], path_rows: &[usize], m_eq: usize, al
 /// Solves the problem on the given mesh from the given guess.
 pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) -> GpmSolution {
     let start = Instant::now();
-    let tr = Transcription::new(p, mesh);
+    let mut tr = Transcription::new(p, mesh);
+    tr.set_control_penalty(&s.control_penalty);
+    let tr = tr;
     let tf_guess = guess.t[guess.t.len() - 1] - guess.t[0];
     let tf_guess = tr.p.tf_bound().clamp(tf_guess);
     let lay = &tr.lay;
@@ -581,6 +639,8 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         ..Default::default()
     };
     let mut cache: Option<CachedQp> = None;
+    // The previous QP's active inequality rows, with the shape they refer to.
+    let mut active: Option<std::collections::HashSet<u64>> = None;
     let mut res = tr.residuals(&it.z);
     let theta0 = res.theta_l1();
     let theta_max = 1e4 * theta0.max(1.0);
@@ -594,14 +654,56 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         let lins = tr.linearize(&it.z);
         let (qp, path_rows) = tr.build_qp(&it, &lins, &res, s, false);
         stats.n_rows = qp.m_eq + qp.m_in;
+        if std::env::var("GPM_KKT_STATS").is_ok() {
+            let (dim, nnz, lnz) = kkt_fill(&qp);
+            eprintln!(
+                "kkt: vars {} rows {} (eq {}) dim {dim} nnz(triu) {nnz} nnz(L) {lnz}",
+                qp.nvar,
+                qp.m_eq + qp.m_in,
+                qp.m_eq
+            );
+        }
         let tq = Instant::now();
-        let mut r = solve_qp(
-            &qp,
-            &mut cache,
-            s.qp_tol,
-            s.reuse_qp,
-            &mut stats.qp_rebuilds,
-        );
+        let mut eqp_result = None;
+        let ids = tr.ineq_ids(&path_rows);
+        if s.active_set_qps
+            && let Some(set) = &active
+            && ids.len() == qp.m_in
+        {
+            let act: Vec<bool> = ids.iter().map(|id| set.contains(id)).collect();
+            let act = &act;
+            let view = crate::eqp::QpView {
+                nvar: qp.nvar,
+                p: (&qp.p.r, &qp.p.c, &qp.p.v),
+                q: &qp.q,
+                a: (&qp.a.r, &qp.a.c, &qp.a.v),
+                b: &qp.b,
+                m_eq: qp.m_eq,
+                m_in: qp.m_in,
+            };
+            eqp_result = crate::eqp::solve_on_active_set(&view, act).map(|e| QpResult {
+                status: SolverStatus::Solved,
+                x: e.x,
+                z: e.z,
+                s: e.s,
+                iterations: 0,
+            });
+            if eqp_result.is_some() {
+                stats.active_set_qps += 1;
+            } else {
+                stats.active_set_rejections += 1;
+            }
+        }
+        let mut r = match eqp_result {
+            Some(r) => r,
+            None => solve_qp(
+                &qp,
+                &mut cache,
+                s.qp_tol,
+                s.reuse_qp,
+                &mut stats.qp_rebuilds,
+            ),
+        };
         stats.qps += 1;
         stats.ipm_iterations += r.iterations;
         let mut elastic = false;
@@ -632,7 +734,20 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             stats.ipm_iterations += r.iterations;
             elastic = true;
         }
-        stats.qp_time_s += tq.elapsed().as_secs_f64();
+        let qp_ms = tq.elapsed().as_secs_f64() * 1e3;
+        stats.qp_time_s += qp_ms * 1e-3;
+        active = if qp_ok(r.status) && !elastic && ids.len() == qp.m_in {
+            let act = crate::eqp::active_from(&r.z[qp.m_eq..], &r.s[qp.m_eq..]);
+            Some(
+                ids.iter()
+                    .zip(&act)
+                    .filter(|(_, a)| **a)
+                    .map(|(id, _)| *id)
+                    .collect(),
+            )
+        } else {
+            None
+        };
         if !qp_ok(r.status) {
             status = SolveStatus::Infeasible {
                 reason: format!(
@@ -654,7 +769,12 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         let dz = &r.x[..lay.nvar];
         let phi = tr.objective(&it.z);
         let theta = res.theta_l1();
-        let m_dir: f64 = tr.obj.iter().zip(dz).map(|(a, b)| a * b).sum();
+        let m_dir: f64 = tr
+            .objective_gradient(&it.z)
+            .iter()
+            .zip(dz)
+            .map(|(a, b)| a * b)
+            .sum();
         // Filter line search, halving.
         let mut alpha = 1.0;
         let mut accepted = None;
@@ -701,9 +821,27 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         res = rt;
         let viol = res.theta_inf();
         if s.verbose {
+            // Largest step per component kind (states then controls), for diagnosis.
+            let (n, m) = (lay.n, lay.m);
+            let mut kind = vec![0.0f64; n + m];
+            for node in 0..lay.nodes.len() {
+                let (j, k) = lay.nodes[node];
+                let b = lay.x(j, k);
+                for c in 0..n + m {
+                    kind[c] = kind[c].max(dz[b + c].abs());
+                }
+            }
             eprintln!(
-                "qp {:3} rebuilds {:2} ipm {:3} t_f {:.6} Δt {:+.2e} θ∞ {:.2e} |Δ|∞ {:.2e} α {:.4}{}",
+                "    step by component: {}",
+                kind.iter()
+                    .map(|v| format!("{v:.1e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+            eprintln!(
+                "qp {:3} {:6.1} ms rebuilds {:2} ipm {:3} t_f {:.6} Δt {:+.2e} θ∞ {:.2e} |Δ|∞ {:.2e} α {:.4}{}",
                 stats.qps,
+                qp_ms,
                 stats.qp_rebuilds,
                 r.iterations,
                 it.z[lay.t] * tr.ts,
@@ -766,7 +904,7 @@ fn extract<P: OcpProblem>(
 
 impl<'a, P: OcpProblem> Transcription<'a, P> {
     /// The Jacobian the QPs use, as (row, column, value) triplets over the defect and
-    /// quadrature rows followed by every path row (node-major), for derivative checks.
+    /// end-state rows followed by every path row (node-major), for derivative checks.
     pub fn constraint_jacobian(&self, z: &[f64]) -> Vec<(usize, usize, f64)> {
         let n_eq = self.lay.n_defect_rows() + self.lay.n_quad_rows();
         let it = Iterate {

@@ -120,7 +120,7 @@ impl Layout {
 
 /// Values of the constraints at one iterate.
 pub struct Residuals {
-    /// Defects then quadrature rows (scaled).
+    /// Defects then end-state rows (scaled).
     pub eq: Vec<f64>,
     /// Path constraints per node, node-major (g ≥ 0 wanted).
     pub path: Vec<f64>,
@@ -159,6 +159,9 @@ pub struct Transcription<'a, P: OcpProblem> {
     pub bounds: Vec<Bound>,
     /// Constant objective gradient in scaled variables.
     pub obj: Vec<f64>,
+    /// Diagonal quadratic objective terms Σ_v quad_obj[v]·z_v² (the control penalty of
+    /// [`Transcription::set_control_penalty`]; zero by default).
+    pub quad_obj: Vec<f64>,
     /// Columns of (x, u) on which f or g depend at all (others have zero Jacobian columns).
     pub jac_cols: Vec<usize>,
     /// Structural nonzeros of ∂f/∂(x,u) and ∂g/∂(x,u) as (row, col).
@@ -226,6 +229,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             ts,
             n_path,
             bounds,
+            quad_obj: vec![0.0; obj.len()],
             obj,
             jac_cols: Vec::new(),
             jf_pat: Vec::new(),
@@ -424,7 +428,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         &z[i..i + self.lay.n + self.lay.m]
     }
 
-    /// Constraint values only (for the line search).
+    /// Constraint values only (for the line search): the defects at the LG nodes, then per
+    /// interval the end-state rows X_end − Σ_l L_l(1)·X_l (see [`LgInterval::end`]: with the
+    /// defects satisfied this is exactly the Gauss-quadrature end state of the interval).
     pub fn residuals(&self, z: &[f64]) -> Residuals {
         let (n, np) = (self.lay.n, self.n_path);
         let lay = &self.lay;
@@ -432,7 +438,6 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let mut eq = vec![0.0; lay.n_defect_rows() + lay.n_quad_rows()];
         let mut path = vec![0.0; lay.nodes.len() * np];
         let mut f = [0.0; MAX_DIM];
-        let mut quad = vec![0.0; lay.ivs.len() * n];
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
             let iv = &lay.ivs[j];
             let zk = self.node_z(z, node);
@@ -445,22 +450,51 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                     dx += iv.d(k, l) * z[lay.x(j, l) + i];
                 }
                 eq[node * n + i] = dx - half * f[i];
-                quad[j * n + i] += iv.weights[k - 1] * f[i];
             }
         }
         let q0 = lay.n_defect_rows();
-        for j in 0..lay.ivs.len() {
-            let half = 0.5 * lay.frac[j] * t;
+        for (j, iv) in lay.ivs.iter().enumerate() {
             for i in 0..n {
-                eq[q0 + j * n + i] =
-                    z[lay.x_end(j) + i] - z[lay.x(j, 0) + i] - half * quad[j * n + i];
+                let mut xe = 0.0;
+                for l in 0..=iv.n {
+                    xe += iv.end[l] * z[lay.x(j, l) + i];
+                }
+                eq[q0 + j * n + i] = z[lay.x_end(j) + i] - xe;
             }
         }
         Residuals { eq, path }
     }
 
     pub fn objective(&self, z: &[f64]) -> f64 {
-        self.obj.iter().zip(z).map(|(a, b)| a * b).sum()
+        self.obj
+            .iter()
+            .zip(&self.quad_obj)
+            .zip(z)
+            .map(|((a, q), b)| a * b + q * b * b)
+            .sum()
+    }
+
+    /// Gradient of [`Transcription::objective`].
+    pub fn objective_gradient(&self, z: &[f64]) -> Vec<f64> {
+        self.obj
+            .iter()
+            .zip(&self.quad_obj)
+            .zip(z)
+            .map(|((a, q), b)| a + 2.0 * q * b)
+            .collect()
+    }
+
+    /// Adds ε_i·∫ (u_i/scale_i)² dτ over normalised time τ = t/t_f ∈ [0, 1] to the objective
+    /// (Gauss quadrature at the nodes; `weights[i]` = ε_i, missing entries 0). For controls
+    /// that enter the dynamics linearly this removes the flat directions of singular arcs.
+    pub fn set_control_penalty(&mut self, weights: &[f64]) {
+        self.quad_obj = vec![0.0; self.lay.nvar];
+        for &(j, k) in &self.lay.nodes {
+            let w = self.lay.ivs[j].weights[k - 1] * 0.5 * self.lay.frac[j];
+            for (i, e) in weights.iter().enumerate().take(self.lay.m) {
+                self.quad_obj[self.lay.u(j, k) + i] = e * w;
+            }
+        }
     }
 
     /// Linearisations at all nodes.
@@ -471,7 +505,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
     }
 
     /// The Lagrangian Hessian block of node `node` over `block_vars` + t_f (row-major),
-    /// for multipliers `mu` (defect + weighted quadrature multipliers, per state) and `zeta`
+    /// for multipliers `mu` (the node's defect multipliers, per state) and `zeta`
     /// (path multipliers), in Clarabel's sign convention L = f + yᵀc − zᵀg.
     pub fn node_hessian(
         &self,
