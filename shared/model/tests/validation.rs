@@ -224,3 +224,38 @@ fn random_missions_are_valid_and_reproducible() {
         }
     }
 }
+
+#[test]
+fn the_json_schema_names_exactly_the_fields_the_parser_takes() {
+    use std::collections::BTreeSet;
+    let schema: serde_json::Value =
+        serde_json::from_str(include_str!("../../../docs/mission.schema.json")).unwrap();
+    let props = |v: &serde_json::Value| -> BTreeSet<String> {
+        v["properties"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .cloned()
+            .collect()
+    };
+    let keys = |v: &serde_json::Value| -> BTreeSet<String> {
+        v.as_object().unwrap().keys().cloned().collect()
+    };
+    // A mission with every optional field present, overrides included.
+    let mut m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
+    let all: serde_json::Value = serde_json::json!({
+        "mass_kg": 1, "wing_area_m2": 1, "cl0": 0.2, "cl_alpha_per_rad": 4.5, "cd0": 0.02, "k_induced": 0.1,
+        "thrust_max_n": 5000, "h_min_m": 2000, "h_max_m": 10000, "speed_min_mps": 180, "speed_max_mps": 300,
+        "pitch_max_deg": 60, "roll_max_deg": 60, "alpha_min_deg": -6, "alpha_max_deg": 12,
+        "alpha_rate_max_deg_s": 6, "roll_rate_max_deg_s": 9, "r_h_m": 3000, "r_v_m": 4000});
+    m.aircraft
+        .insert("full".into(), serde_json::from_value(all).unwrap());
+    let v = serde_json::to_value(&m).unwrap();
+    assert_eq!(keys(&v), props(&schema));
+    let defs = &schema["$defs"];
+    assert_eq!(keys(&v["uavs"][0]), props(&defs["uav"]));
+    assert_eq!(keys(&v["uavs"][0]["entry"]), props(&defs["state"]));
+    assert_eq!(keys(&v["targets"][0]), props(&defs["target"]));
+    assert_eq!(keys(&v["obstacles"][0]), props(&defs["obstacle"]));
+    assert_eq!(keys(&v["aircraft"]["full"]), props(&defs["aircraft"]));
+}
