@@ -245,11 +245,20 @@ fn avoiding_middle(p1: &Pose2, p2: &Pose2, discs: &[Disc], r_h: f64) -> Option<V
     let mut t = 0.0;
     let mut k = 0;
     while k < merged.len() {
-        let (mut a, mut b) = merged[k];
+        let (a, b) = merged[k];
         let mut spline = None;
+        // The next window not yet covered once this one is placed.
+        let mut next = k + 1;
         'attempts: for widen in [1.0, 1.8] {
             let extra = (widen - 1.0) * (b - a);
-            let (wa, wb) = ((a - extra).max(t), (b + extra).min(d));
+            let (wa, mut wb) = ((a - extra).max(t), (b + extra).min(d));
+            // A widened window that reaches into the next one takes it whole: clipping the
+            // next at this one's end would leave it no room to leave the chord.
+            let mut nx = k + 1;
+            while nx < merged.len() && merged[nx].0 < wb {
+                wb = wb.max(merged[nx].1);
+                nx += 1;
+            }
             let (q1, q2) = (at(wa), at(wb));
             let near: Vec<Disc> = discs
                 .iter()
@@ -257,16 +266,16 @@ fn avoiding_middle(p1: &Pose2, p2: &Pose2, discs: &[Disc], r_h: f64) -> Option<V
                 .filter(|c| near_chord(c, &q1, &q2))
                 .collect();
             for side in [0.0, 1.0, -1.0] {
-                let res =
-                    socp_spline::avoid(&q1, &q2, &near, r_h, side, &SplineSettings::default());
-                if let Some(sp) = res {
-                    spline = Some(sp);
-                    (a, b) = (wa, wb);
+                if let Some(sp) =
+                    socp_spline::avoid(&q1, &q2, &near, r_h, side, &SplineSettings::default())
+                {
+                    spline = Some((sp, wa, wb));
+                    next = nx;
                     break 'attempts;
                 }
             }
         }
-        let spline = spline?;
+        let (spline, a, b) = spline?;
         if a > t {
             pieces.push(Piece::Line {
                 start: at(t),
@@ -275,16 +284,7 @@ fn avoiding_middle(p1: &Pose2, p2: &Pose2, discs: &[Disc], r_h: f64) -> Option<V
         }
         pieces.push(Piece::Spline(Arc::new(spline)));
         t = b;
-        // A widened window may swallow the next ones.
-        k += 1;
-        while k < merged.len() && merged[k].0 < t {
-            if merged[k].1 > t {
-                // Overlap past the widened end: continue from here with the rest.
-                merged[k].0 = t;
-                break;
-            }
-            k += 1;
-        }
+        k = next;
     }
     if d > t {
         pieces.push(Piece::Line {
