@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, mpsc};
 use std::time::{Duration, Instant};
 use store::{Store, StoredLeg, StoredPlan};
+use uavmp_bus::local::{self, TrajSubscriber};
 use uavmp_bus::{
     BusError, Event, LegJob, LegReply, StatusReply, SubmitReply, ZenohArgs, decode, encode,
     error_json, keys, net,
@@ -30,6 +31,8 @@ pub struct Options {
     pub max_attempts: u32,
     pub plan: PlanOptions,
     pub guess_name: String,
+    /// This host's id; workers with the same id send trajectories through iceoryx2.
+    pub host_id: String,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -84,6 +87,10 @@ struct Coordinator {
 pub fn run(opts: Options) -> Result<(), BusError> {
     let store = Store::open(&opts.state_dir)
         .map_err(|e| BusError::Other(format!("{}: {e}", opts.state_dir.display())))?;
+    let cleaned = local::clean_stale_resources();
+    if cleaned > 0 {
+        println!("coordinator: removed the iceoryx2 resources of {cleaned} dead processes");
+    }
     let session = net::open_session(&opts.zenoh, Duration::from_secs(10))?;
     let (tx, rx) = mpsc::channel::<String>();
     let c = Arc::new(Coordinator {
@@ -434,7 +441,7 @@ impl Coordinator {
     }
 
     /// The next leg that still needs solving, with its job.
-    fn next_job(&self, alive: &AtomicBool) -> Option<(String, u32, LegJob)> {
+    fn next_job(&self, alive: &AtomicBool, host: &str) -> Option<(String, u32, LegJob)> {
         let mut q = self.queue.lock().unwrap();
         loop {
             if !alive.load(Ordering::SeqCst) {
@@ -459,7 +466,15 @@ impl Coordinator {
                     to: l.to.into(),
                     edge: 0,
                 };
-                let job = LegJob::new(&id, leg, *attempt, &e.text, &planned, &self.opts.guess_name);
+                let job = LegJob::new(
+                    &id,
+                    leg,
+                    *attempt,
+                    &e.text,
+                    &planned,
+                    &self.opts.guess_name,
+                    host,
+                );
                 return Some((id, leg, job));
             }
             q = self
@@ -473,7 +488,22 @@ impl Coordinator {
     /// Feeds one worker, one leg at a time, until it goes away.
     fn serve_worker(&self, w: &str, alive: &AtomicBool) {
         let key = keys::worker_jobs(w);
-        while let Some((id, leg, job)) = self.next_job(alive) {
+        // This thread's own iceoryx2 port (ipc ports are not Send): without one, jobs carry
+        // no host id and every trajectory comes back by zenoh.
+        let instance = format!("{:x}", std::process::id());
+        let local = match TrajSubscriber::create(w, &instance) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("coordinator: no iceoryx2 for worker {w} ({e}); trajectories by zenoh");
+                None
+            }
+        };
+        let host = if local.is_some() {
+            self.opts.host_id.as_str()
+        } else {
+            ""
+        };
+        while let Some((id, leg, job)) = self.next_job(alive, host) {
             let attempt = job.attempt;
             if attempt > self.opts.max_attempts {
                 self.fail(
@@ -485,7 +515,7 @@ impl Coordinator {
             let t0 = Instant::now();
             let outcome = self.dispatch(&key, &job, alive);
             match outcome {
-                Ok(reply) => self.accept(w, &id, leg, reply),
+                Ok(reply) => self.accept(w, &id, leg, reply, local.as_ref()),
                 Err(why) => {
                     // A query that ends at once with no reply never reached a queryable (zenoh
                     // may announce a token before the queryable after a reconnection): it
@@ -543,7 +573,7 @@ impl Coordinator {
     }
 
     /// A worker's reply: stored once if it is the leg asked for, counted and retried if not.
-    fn accept(&self, w: &str, id: &str, leg: u32, bytes: Vec<u8>) {
+    fn accept(&self, w: &str, id: &str, leg: u32, bytes: Vec<u8>, local: Option<&TrajSubscriber>) {
         let reject = |why: String| {
             self.rejected_internal.fetch_add(1, Ordering::Relaxed);
             eprintln!("coordinator: reply of {w} for leg {leg} of {id} rejected: {why}");
@@ -558,10 +588,25 @@ impl Coordinator {
         if done.mission_id != id || done.leg != leg {
             return reject(format!("answer for leg {} of {}", done.leg, done.mission_id));
         }
-        if let Err(e) = RawValue::from_string(done.leg_json.clone()) {
+        let leg_json = if done.local {
+            let Some(sub) = local else {
+                return reject("a shared-memory reply to a job sent without a host id".into());
+            };
+            match sub.take(local::mission_hash(id), leg, done.attempt) {
+                Ok(Some(t)) => match local::splice(&done.leg_json, &t) {
+                    Ok(j) => j,
+                    Err(e) => return reject(e.to_string()),
+                },
+                Ok(None) => return reject("its trajectory is not in shared memory".into()),
+                Err(e) => return reject(e.to_string()),
+            }
+        } else {
+            done.leg_json.clone()
+        };
+        if let Err(e) = RawValue::from_string(leg_json.clone()) {
             return reject(format!("leg is not JSON: {e}"));
         }
-        match self.store.put_leg(id, leg, &done.leg_json) {
+        match self.store.put_leg(id, leg, &leg_json) {
             Ok(true) => {}
             Ok(false) => return,
             Err(e) => {

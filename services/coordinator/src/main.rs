@@ -31,6 +31,10 @@ struct Args {
     /// Seed of the assignment heuristic (as `uavmp plan --seed`).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// This host's id (default: /etc/machine-id); workers with the same id send their
+    /// trajectories through iceoryx2 shared memory.
+    #[arg(long)]
+    host_id: Option<String>,
     /// Initial guess of every leg: si, bi, vi, ci or cr (as `uavmp plan --guess`).
     #[arg(long, default_value = "ci")]
     guess: String,
@@ -65,6 +69,7 @@ fn main() -> anyhow::Result<()> {
             ..PlanOptions::default()
         },
         guess_name: a.guess,
+        host_id: a.host_id.unwrap_or_else(uavmp_bus::local::host_id),
     };
     uavmp_coordinator::run(opts)?;
     Ok(())

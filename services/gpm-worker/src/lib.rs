@@ -6,7 +6,10 @@
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Duration;
+use uavmp_bus::local::{self, SeriesRef, TrajHeader, TrajPublisher};
 use uavmp_bus::{BusError, LegDone, LegJob, LegReply, ZenohArgs, decode, encode, keys, net};
+use uavmp_pipeline::LegResult;
+use uavmp_pipeline::legs::Series;
 use uavmp_model::{Mission, parse_mission};
 use uavmp_paths::guess::GuessKind;
 use uavmp_pipeline::{PlanOptions, plan_leg_edge, solve_planned_leg};
@@ -15,10 +18,13 @@ use zenoh::Wait;
 pub struct Options {
     pub id: String,
     pub zenoh: ZenohArgs,
+    /// This host's id; jobs from a coordinator with the same id get their trajectories
+    /// back through iceoryx2.
+    pub host_id: String,
 }
 
 /// Solves one job; `Err` is the reason to reject it.
-pub fn solve_job(job: &LegJob, cache: &mut HashMap<String, Mission>) -> Result<String, String> {
+pub fn solve_job(job: &LegJob, cache: &mut HashMap<String, Mission>) -> Result<LegResult, String> {
     let Some(guess) = GuessKind::parse(&job.guess) else {
         return Err(format!("unknown initial guess {:?}", job.guess));
     };
@@ -43,7 +49,55 @@ pub fn solve_job(job: &LegJob, cache: &mut HashMap<String, Mission>) -> Result<S
         solve_planned_leg(m, job.uav, job.index as usize, &edge, &opts)
     }))
     .map_err(|_| format!("the solver panicked on leg {}", job.leg))?;
-    serde_json::to_string(&leg).map_err(|e| e.to_string())
+    Ok(leg)
+}
+
+fn series_ref(s: &Series) -> SeriesRef<'_> {
+    SeriesRef {
+        t_s: &s.t_s,
+        state: &s.state,
+        control: &s.control,
+    }
+}
+
+fn empty_series() -> Series {
+    Series {
+        t_s: Vec::new(),
+        state: Vec::new(),
+        control: Vec::new(),
+    }
+}
+
+/// The reply of a solved leg: its trajectory through iceoryx2 when `publisher` is given
+/// (falling back to zenoh if that fails), the rest as JSON.
+fn done(job: &LegJob, worker: &str, mut leg: LegResult, publisher: Option<&TrajPublisher>) -> Result<LegDone, String> {
+    let mut local = false;
+    if let Some(p) = publisher {
+        let nodes = std::mem::replace(&mut leg.trajectory.nodes, empty_series());
+        let samples = std::mem::replace(&mut leg.trajectory.samples, empty_series());
+        let header = TrajHeader {
+            mission_hash: local::mission_hash(&job.mission_id),
+            leg: job.leg,
+            attempt: job.attempt,
+            ..TrajHeader::default()
+        };
+        match p.send(header, &series_ref(&nodes), &series_ref(&samples)) {
+            Ok(()) => local = true,
+            Err(e) => {
+                eprintln!("gpm-worker {worker}: iceoryx2 send failed ({e}); the trajectory goes by zenoh");
+                leg.trajectory.nodes = nodes;
+                leg.trajectory.samples = samples;
+            }
+        }
+    }
+    Ok(LegDone {
+        mission_id: job.mission_id.clone(),
+        leg: job.leg,
+        attempt: job.attempt,
+        worker: worker.to_string(),
+        leg_json: serde_json::to_string(&leg).map_err(|e| e.to_string())?,
+        local,
+    })
 }
 
 /// Runs the worker until the process is stopped.
@@ -54,6 +108,17 @@ pub fn run(opts: Options) -> Result<(), BusError> {
             opts.id
         )));
     }
+    let cleaned = local::clean_stale_resources();
+    if cleaned > 0 {
+        println!("gpm-worker {}: removed the iceoryx2 resources of {cleaned} dead processes", opts.id);
+    }
+    let publisher = match TrajPublisher::create(&opts.id) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            eprintln!("gpm-worker {}: no iceoryx2 ({e}); trajectories go by zenoh", opts.id);
+            None
+        }
+    };
     let session = net::open_session(&opts.zenoh, Duration::from_secs(30))?;
     // The queryable before the token: once the coordinator sees us, we can take a job.
     let jobs = session
@@ -76,18 +141,21 @@ pub fn run(opts: Options) -> Result<(), BusError> {
                     "gpm-worker {}: leg {} of {} (attempt {})",
                     opts.id, job.leg, job.mission_id, job.attempt
                 );
-                solve_job(&job, &mut cache).map(|leg_json| LegDone {
-                    mission_id: job.mission_id.clone(),
-                    leg: job.leg,
-                    attempt: job.attempt,
-                    worker: opts.id.clone(),
-                    leg_json,
+                let same_host = job.host == opts.host_id;
+                solve_job(&job, &mut cache).and_then(|leg| {
+                    done(&job, &opts.id, leg, publisher.as_ref().filter(|_| same_host))
                 })
             }
         };
         let reply = match reply {
             Ok(d) => {
                 solved += 1;
+                println!(
+                    "gpm-worker {}: leg {} solved, trajectory via {}",
+                    opts.id,
+                    d.leg,
+                    if d.local { "iceoryx2" } else { "zenoh" }
+                );
                 LegReply::Done(d)
             }
             Err(reason) => {
@@ -121,6 +189,7 @@ mod tests {
             from: WireNode::Entry(1),
             to: WireNode::Target(1),
             guess: "ci".into(),
+            host: String::new(),
         }
     }
 

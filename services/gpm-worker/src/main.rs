@@ -16,6 +16,10 @@ struct Args {
     /// Endpoints to connect to (default without a config file: tcp/127.0.0.1:7447).
     #[arg(short = 'e', long)]
     connect: Vec<String>,
+    /// This host's id (default: /etc/machine-id); a coordinator with the same id gets the
+    /// trajectories through iceoryx2 shared memory.
+    #[arg(long)]
+    host_id: Option<String>,
     /// Threads of the solver's pool.
     #[arg(long, default_value_t = 1)]
     threads: usize,
@@ -47,6 +51,7 @@ fn main() -> anyhow::Result<()> {
             listen: Vec::new(),
             mode: a.zenoh_config.is_none().then(|| "client".to_string()),
         },
+        host_id: a.host_id.unwrap_or_else(uavmp_bus::local::host_id),
     })?;
     Ok(())
 }

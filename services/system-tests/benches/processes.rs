@@ -80,6 +80,49 @@ fn zenoh_latency(bytes: usize, rounds: usize) -> f64 {
     median(samples)
 }
 
+/// One-way latency of `bytes` through an iceoryx2 slice sample: loan, write in place, send,
+/// receive and read in place (publisher and subscriber in this process, separate nodes).
+fn iceoryx2_latency(bytes: usize, rounds: usize) -> f64 {
+    use iceoryx2::prelude::*;
+    set_log_level(LogLevel::Error);
+    let name = ServiceName::new(&format!("uavmp/bench/graph-{}", std::process::id())).unwrap();
+    let pn = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let sn = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let ps = pn
+        .service_builder(&name)
+        .publish_subscribe::<[u8]>()
+        .open_or_create()
+        .unwrap();
+    let ss = sn
+        .service_builder(&name)
+        .publish_subscribe::<[u8]>()
+        .open_or_create()
+        .unwrap();
+    let publ = ps.publisher_builder().initial_max_slice_len(bytes).create().unwrap();
+    let sub = ss.subscriber_builder().create().unwrap();
+    let payload = vec![7u8; bytes];
+    let mut samples = Vec::new();
+    for round in 0..rounds + 5 {
+        let t0 = Instant::now();
+        let s = publ.loan_slice_uninit(bytes).unwrap();
+        let s = s.write_from_slice(&payload);
+        s.send().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let got = loop {
+            if let Some(x) = sub.receive().unwrap() {
+                break x;
+            }
+            assert!(Instant::now() < deadline, "no iceoryx2 sample");
+        };
+        let p: &[u8] = got.payload();
+        assert!(p.len() == bytes && p[bytes - 1] == 7);
+        if round >= 5 {
+            samples.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    median(samples)
+}
+
 fn main() {
     let quick = std::env::var_os("UAVMP_BENCH_QUICK").is_some();
     let mission = if quick {
@@ -99,5 +142,6 @@ fn main() {
     }
     let ms = zenoh_latency(1 << 20, 50);
     println!("\n1 MB payload, zenoh TCP loopback (client → peer), median of 50: {ms:.2} ms");
-    println!("1 MB payload through iceoryx2: not measured (the iceoryx2 carrier is not built yet)");
+    let ms = iceoryx2_latency(1 << 20, 50);
+    println!("1 MB payload, iceoryx2 slice sample (loan, write in place, send, read in place), median of 50: {ms:.3} ms");
 }

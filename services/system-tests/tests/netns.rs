@@ -58,7 +58,9 @@ fn a_worker_in_another_network_namespace_takes_legs() {
     let mut cmd = Command::new("ip");
     cmd.args(["netns", "exec", &ns.name])
         .arg(bin("gpm-worker"))
-        .args(["--id", "far", "--connect", &remote_ep]);
+        .args(["--id", "far", "--connect", &remote_ep])
+        // another host for the carrier choice too: its trajectories come back by zenoh
+        .args(["--host-id", "elsewhere"]);
     st.start_worker_cmd("far", cmd);
     let s = st.client();
     let id = submit(&s, &std::fs::read(repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")).unwrap())
@@ -69,5 +71,7 @@ fn a_worker_in_another_network_namespace_takes_legs() {
     let stt = wait_done(&s, &id, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
     assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
-    assert!(st.worker("far").log_text().contains("4 legs solved"), "{}", st.logs());
+    let wlog = st.worker("far").log_text();
+    assert!(wlog.contains("4 legs solved"), "{}", st.logs());
+    assert!(wlog.contains("trajectory via zenoh") && !wlog.contains("via iceoryx2"), "{wlog}");
 }

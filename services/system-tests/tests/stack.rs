@@ -58,6 +58,9 @@ fn a_mission_through_the_cli_matches_uavmp_plan() {
     assert_eq!(again["legs"], remote["legs"]);
     let o = st.uavmp(&["status", "no-such-mission"]);
     assert!(!o.status.success());
+    // same host: the trajectories came back through iceoryx2 shared memory
+    let wlogs = st.worker("a").log_text() + &st.worker("b").log_text();
+    assert!(wlogs.contains("trajectory via iceoryx2"), "{wlogs}");
 }
 
 #[test]

@@ -1,10 +1,11 @@
 //! The one place where uavmp's planner processes meet their carriers: every message type
-//! (`msg`), the binary codec of internal messages (`codec`), the key expressions (`keys`)
-//! and the zenoh carrier (`net`). The stage libraries know nothing of this crate.
+//! (`msg`), the binary codec of internal messages (`codec`), the key expressions (`keys`),
+//! the zenoh carrier (`net`) and the same-host iceoryx2 carrier of trajectories (`local`). The stage libraries know nothing of this crate.
 //! Protocol: docs/protocol.md.
 
 pub mod codec;
 pub mod keys;
+pub mod local;
 pub mod msg;
 pub mod net;
 

@@ -51,6 +51,9 @@ pub struct LegJob {
     pub to: WireNode,
     /// Initial guess name (si, bi, vi, ci, cr).
     pub guess: String,
+    /// The coordinator's host id: a worker on the same host sends the trajectory through
+    /// iceoryx2 (`local`), any other through zenoh inside the reply.
+    pub host: String,
 }
 
 impl LegJob {
@@ -61,6 +64,7 @@ impl LegJob {
         mission_json: &str,
         l: &PlannedLeg,
         guess: &str,
+        host: &str,
     ) -> Self {
         LegJob {
             mission_id: mission_id.into(),
@@ -72,6 +76,7 @@ impl LegJob {
             from: l.from.into(),
             to: l.to.into(),
             guess: guess.into(),
+            host: host.into(),
         }
     }
 }
@@ -84,7 +89,10 @@ pub struct LegDone {
     pub leg: u32,
     pub attempt: u32,
     pub worker: String,
+    /// With `local`, nodes and samples are left empty (`local::EMPTY_SERIES`) and sent as
+    /// an iceoryx2 sample on the worker's trajectory service.
     pub leg_json: String,
+    pub local: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -144,6 +152,7 @@ mod tests {
             from: WireNode::Target(4),
             to: WireNode::Exit(2),
             guess: "ci".into(),
+            host: "h".into(),
         }
     }
 
@@ -157,6 +166,7 @@ mod tests {
             attempt: 2,
             worker: "w".into(),
             leg_json: "{\"a\":1}".into(),
+            local: false,
         });
         assert_eq!(decode::<LegReply>(&encode(&r).unwrap()).unwrap(), r);
     }

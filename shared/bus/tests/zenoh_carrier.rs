@@ -46,6 +46,7 @@ fn a_job_and_its_reply_cross_the_carrier() {
                     attempt: j.attempt,
                     worker: "t1".into(),
                     leg_json: "{}".into(),
+                    local: false,
                 }),
                 Err(e) => LegReply::Rejected {
                     reason: e.to_string(),
@@ -68,6 +69,7 @@ fn a_job_and_its_reply_cross_the_carrier() {
         from: WireNode::Entry(1),
         to: WireNode::Exit(1),
         guess: "ci".into(),
+        host: String::new(),
     };
     let mut answer = None;
     for _ in 0..50 {
