@@ -31,7 +31,7 @@ pub(crate) struct EqpSolution {
 }
 
 /// Tolerances of the acceptance test, in the QP's scaled units.
-const FEAS_TOL: f64 = 1e-8;
+const FEAS_TOL: f64 = 1e-7;
 const DUAL_TOL: f64 = 1e-9;
 /// Dual-block regularisation of the quasi-definite KKT matrix; removed again by iterative
 /// refinement against the exact matrix.

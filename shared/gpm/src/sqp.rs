@@ -32,6 +32,10 @@ pub struct SqpSettings {
     pub elastic_penalty: f64,
     /// Clarabel's gap and feasibility tolerances.
     pub qp_tol: f64,
+    /// Clarabel's Ruiz equilibration. Off by default: the transcription is already scaled
+    /// (problem scales), and on the aircraft legs equilibration cost ~25 % more
+    /// interior-point iterations and caused the numerical retries.
+    pub qp_equilibrate: bool,
     /// Build the Clarabel problem once and only update its data while the sparsity
     /// pattern stays the same.
     pub reuse_qp: bool,
@@ -57,6 +61,7 @@ impl Default for SqpSettings {
             hessian_reg: 1e-6,
             elastic_penalty: 100.0,
             qp_tol: 1e-7,
+            qp_equilibrate: false,
             reuse_qp: true,
             multiplier_start: true,
             control_penalty: Vec::new(),
@@ -231,7 +236,7 @@ struct QpResult {
     iterations: usize,
 }
 
-fn qp_settings(tol: f64) -> DefaultSettings<f64> {
+fn qp_settings(tol: f64, equilibrate: bool) -> DefaultSettings<f64> {
     // Presolve and zero-dropping off: both forbid data updates later.
     DefaultSettingsBuilder::default()
         .verbose(std::env::var("GPM_QP_VERBOSE").is_ok())
@@ -241,6 +246,7 @@ fn qp_settings(tol: f64) -> DefaultSettings<f64> {
         .tol_gap_rel(tol)
         .tol_feas(tol)
         .max_iter(200)
+        .equilibrate_enable(equilibrate)
         .build()
         .expect("valid Clarabel settings")
 }
@@ -249,6 +255,7 @@ fn solve_qp(
     qp: &Qp,
     cache: &mut Option<CachedQp>,
     tol: f64,
+    equilibrate: bool,
     reuse: bool,
     rebuilds: &mut usize,
 ) -> QpResult {
@@ -270,7 +277,7 @@ fn solve_qp(
             &pa.csc(m, &qp.a),
             &qp.b,
             &cones,
-            qp_settings(tol),
+            qp_settings(tol, equilibrate),
         )
         .ok()?;
         *rebuilds += 1;
@@ -700,6 +707,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
                 &qp,
                 &mut cache,
                 s.qp_tol,
+                s.qp_equilibrate,
                 s.reuse_qp,
                 &mut stats.qp_rebuilds,
             ),
@@ -720,7 +728,14 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             s_used.hessian_reg = s.hessian_reg * 100.0;
             let (rqp, _) = tr.build_qp(&it, &lins, &res, &s_used, false);
             let mut none = None;
-            r = solve_qp(&rqp, &mut none, s.qp_tol, false, &mut stats.qp_rebuilds);
+            r = solve_qp(
+                &rqp,
+                &mut none,
+                s.qp_tol,
+                s.qp_equilibrate,
+                false,
+                &mut stats.qp_rebuilds,
+            );
             stats.qps += 1;
             stats.regularised_retries += 1;
             stats.ipm_iterations += r.iterations;
@@ -728,7 +743,14 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         if !qp_ok(r.status) && stats.qps < s.max_qps {
             let (eqp, _) = tr.build_qp(&it, &lins, &res, &s_used, true);
             let mut none = None;
-            r = solve_qp(&eqp, &mut none, s.qp_tol, false, &mut stats.qp_rebuilds);
+            r = solve_qp(
+                &eqp,
+                &mut none,
+                s.qp_tol,
+                s.qp_equilibrate,
+                false,
+                &mut stats.qp_rebuilds,
+            );
             stats.qps += 1;
             stats.elastic_qps += 1;
             stats.ipm_iterations += r.iterations;
