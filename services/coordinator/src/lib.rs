@@ -515,17 +515,22 @@ impl Coordinator {
             let t0 = Instant::now();
             let outcome = self.dispatch(&key, &job, alive);
             match outcome {
-                Ok(reply) => self.accept(w, &id, leg, reply, local.as_ref()),
+                Ok(reply) => {
+                    if let Err(true) = self.accept(w, &id, leg, reply, local.as_ref()) {
+                        // Garbage is not the leg's fault: it does not count as an attempt,
+                        // and the worker gets no more jobs until it announces itself anew.
+                        self.undo_attempt(&id, leg);
+                        println!("coordinator: worker {w} quarantined after a bad reply");
+                        self.worker_down(w);
+                        return;
+                    }
+                }
                 Err(why) => {
                     // A query that ends at once with no reply never reached a queryable (zenoh
                     // may announce a token before the queryable after a reconnection): it
                     // does not count as an attempt.
                     if t0.elapsed() < Duration::from_secs(1) && alive.load(Ordering::SeqCst) {
-                        if let Some(e) = self.missions.lock().unwrap().get_mut(&id) {
-                            if let Some(a) = e.attempts.get_mut(&leg) {
-                                *a = a.saturating_sub(1);
-                            }
-                        }
+                        self.undo_attempt(&id, leg);
                     }
                     println!("coordinator: leg {leg} of {id} on {w}: {why}; dispatching again");
                     self.requeue_front(&id, leg);
@@ -533,6 +538,14 @@ impl Coordinator {
                     // A worker that is dead but not yet reported gone must not spin.
                     std::thread::sleep(Duration::from_millis(200));
                 }
+            }
+        }
+    }
+
+    fn undo_attempt(&self, id: &str, leg: u32) {
+        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+            if let Some(a) = e.attempts.get_mut(&leg) {
+                *a = a.saturating_sub(1);
             }
         }
     }
@@ -553,10 +566,15 @@ impl Coordinator {
                 Ok(Some(reply)) => {
                     return match reply.result() {
                         Ok(s) => Ok(s.payload().to_bytes().into_owned()),
-                        Err(e) => Err(format!(
-                            "error reply: {}",
-                            String::from_utf8_lossy(&e.payload().to_bytes())
-                        )),
+                        Err(e) => {
+                            let text = String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
+                            // zenoh answers a query that outlived its timeout with "Timeout"
+                            Err(if text == "Timeout" {
+                                "timed out (no answer within --leg-timeout-s)".to_string()
+                            } else {
+                                format!("error reply: {text}")
+                            })
+                        }
                     };
                 }
                 Ok(None) => {
@@ -573,50 +591,71 @@ impl Coordinator {
     }
 
     /// A worker's reply: stored once if it is the leg asked for, counted and retried if not.
-    fn accept(&self, w: &str, id: &str, leg: u32, bytes: Vec<u8>, local: Option<&TrajSubscriber>) {
-        let reject = |why: String| {
+    /// `Err(true)` when the reply is garbage (the worker is then no longer trusted),
+    /// `Err(false)` when the worker refused the job; the leg is queued again either way.
+    fn accept(
+        &self,
+        w: &str,
+        id: &str,
+        leg: u32,
+        bytes: Vec<u8>,
+        local: Option<&TrajSubscriber>,
+    ) -> Result<(), bool> {
+        let reject = |why: String, garbage: bool| {
             self.rejected_internal.fetch_add(1, Ordering::Relaxed);
             eprintln!("coordinator: reply of {w} for leg {leg} of {id} rejected: {why}");
             self.requeue_front(id, leg);
-            std::thread::sleep(Duration::from_millis(200));
+            Err(garbage)
         };
         let done = match decode::<LegReply>(&bytes) {
             Ok(LegReply::Done(d)) => d,
-            Ok(LegReply::Rejected { reason }) => return reject(format!("worker refused: {reason}")),
-            Err(e) => return reject(e.to_string()),
+            Ok(LegReply::Rejected { reason }) => {
+                std::thread::sleep(Duration::from_millis(200));
+                return reject(format!("worker refused: {reason}"), false);
+            }
+            Err(e) => return reject(e.to_string(), true),
         };
         if done.mission_id != id || done.leg != leg {
-            return reject(format!("answer for leg {} of {}", done.leg, done.mission_id));
+            return reject(
+                format!("answer for leg {} of {}", done.leg, done.mission_id),
+                true,
+            );
         }
         let leg_json = if done.local {
             let Some(sub) = local else {
-                return reject("a shared-memory reply to a job sent without a host id".into());
+                return reject(
+                    "a shared-memory reply to a job sent without a host id".into(),
+                    true,
+                );
             };
             match sub.take(local::mission_hash(id), leg, done.attempt) {
                 Ok(Some(t)) => match local::splice(&done.leg_json, &t) {
                     Ok(j) => j,
-                    Err(e) => return reject(e.to_string()),
+                    Err(e) => return reject(e.to_string(), true),
                 },
-                Ok(None) => return reject("its trajectory is not in shared memory".into()),
-                Err(e) => return reject(e.to_string()),
+                Ok(None) => return reject("its trajectory is not in shared memory".into(), true),
+                Err(e) => return reject(e.to_string(), true),
             }
         } else {
             done.leg_json.clone()
         };
         if let Err(e) = RawValue::from_string(leg_json.clone()) {
-            return reject(format!("leg is not JSON: {e}"));
+            return reject(format!("leg is not JSON: {e}"), true);
         }
         match self.store.put_leg(id, leg, &leg_json) {
             Ok(true) => {}
-            Ok(false) => return,
+            Ok(false) => return Ok(()),
             Err(e) => {
                 eprintln!("coordinator: cannot store leg {leg} of {id}: {e}");
-                return self.requeue_front(id, leg);
+                self.requeue_front(id, leg);
+                return Ok(());
             }
         }
         let all = {
             let mut ms = self.missions.lock().unwrap();
-            let Some(e) = ms.get_mut(id) else { return };
+            let Some(e) = ms.get_mut(id) else {
+                return Ok(());
+            };
             e.done.insert(leg);
             e.done.len() == e.legs_total()
         };
@@ -628,6 +667,7 @@ impl Coordinator {
         if all {
             self.finish(id);
         }
+        Ok(())
     }
 
     /// The result document from the stored plan and legs, stored, then announced.

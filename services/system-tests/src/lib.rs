@@ -131,6 +131,8 @@ pub struct Stack {
     pub workers: Vec<Proc>,
     /// Extra endpoints the coordinator listens on (a namespace's address, say).
     pub extra_listen: Vec<String>,
+    /// Extra coordinator arguments (`--leg-timeout-s 2`, say).
+    pub coordinator_args: Vec<String>,
 }
 
 impl Stack {
@@ -145,6 +147,7 @@ impl Stack {
             coordinator: None,
             workers: Vec::new(),
             extra_listen: Vec::new(),
+            coordinator_args: Vec::new(),
         }
     }
 
@@ -158,6 +161,7 @@ impl Stack {
         for l in &self.extra_listen {
             cmd.args(["--listen", l]);
         }
+        cmd.args(&self.coordinator_args);
         let mut p = Proc::spawn(&mut cmd, self.dir.join(format!("coordinator-{n}.log")));
         assert!(
             p.wait_for("coordinator ready", Duration::from_secs(60)),

@@ -186,3 +186,58 @@ fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
     let local = plan_in_process(&tiny(), &st.dir.join("local"));
     assert_same_plan(&local, &r);
 }
+
+#[test]
+fn a_stuck_worker_times_out_and_a_lying_worker_is_quarantined() {
+    let mut st = Stack::new("liars");
+    st.coordinator_args = vec!["--leg-timeout-s".into(), "2".into()];
+    st.start_coordinator();
+    // Two fake workers in this process: one holds every job without answering, one answers
+    // garbage. Neither may cost the mission a leg.
+    let fake = st.client();
+    let stuck_q = fake.declare_queryable(keys::worker_jobs("stuck")).wait().unwrap();
+    let liar_q = fake.declare_queryable(keys::worker_jobs("liar")).wait().unwrap();
+    let _t1 = fake.liveliness().declare_token(keys::worker("stuck")).wait().unwrap();
+    let _t2 = fake.liveliness().declare_token(keys::worker("liar")).wait().unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let fakes = std::thread::spawn(move || {
+        let mut held = Vec::new();
+        let mut lies = 0;
+        while !stop2.load(std::sync::atomic::Ordering::SeqCst) {
+            if let Ok(Some(q)) = stuck_q.recv_timeout(Duration::from_millis(50)) {
+                held.push(q);
+            }
+            if let Ok(Some(q)) = liar_q.try_recv() {
+                let _ = q.reply(q.key_expr().clone(), vec![0xde, 0xad, 0xbe, 0xef]).wait();
+                lies += 1;
+            }
+        }
+        (held.len(), lies)
+    });
+    let c = st.coordinator.as_mut().unwrap();
+    assert!(c.wait_for("worker stuck is up", Duration::from_secs(30)), "{}", c.log_text());
+    assert!(c.wait_for("worker liar is up", Duration::from_secs(30)), "{}", c.log_text());
+    let s = st.client();
+    let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
+        .as_str()
+        .expect("accepted")
+        .to_string();
+    // the honest worker joins once the fakes have had their chance at the first legs
+    assert!(
+        st.coordinator.as_mut().unwrap().wait_for("worker liar quarantined", Duration::from_secs(60)),
+        "{}",
+        st.logs()
+    );
+    st.start_worker("honest");
+    let stt = wait_done(&s, &id, Duration::from_secs(300));
+    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
+    assert_eq!(leg_keys(&result(&s, &id)), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let (held, lies) = fakes.join().unwrap();
+    assert!(held >= 1 && lies >= 1, "held {held}, lies {lies}");
+    let clog = st.coordinator.as_ref().unwrap().log_text();
+    assert!(clog.contains("timed out"), "{clog}");
+    let stats = ask(&s, keys::COORDINATOR_STATS, Vec::new(), Duration::from_secs(10));
+    assert!(stats["rejected_internal"].as_u64().unwrap() >= 1, "{stats}");
+}

@@ -54,6 +54,7 @@ fn iox(e: impl std::fmt::Debug) -> BusError {
 /// Removes what dead processes left in shared memory and in iceoryx2's folder; the number
 /// of dead nodes cleaned.
 pub fn clean_stale_resources() -> usize {
+    set_log_level(LogLevel::Error);
     let mut n = 0;
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
         if let NodeState::Dead(view) = state {
