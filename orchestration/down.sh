@@ -4,7 +4,7 @@
 #   orchestration/down.sh [--run-dir DIR]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-run_dir="$(cd "$here/.." && pwd)/uavmp-run"
+run_dir="$here/run"
 while [ $# -gt 0 ]; do
   case "$1" in
     --run-dir) run_dir="$2"; shift 2 ;;

@@ -7,7 +7,7 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"
 workers=2
-run_dir="$root/uavmp-run"
+run_dir="$here/run"
 build=0
 while [ $# -gt 0 ]; do
   case "$1" in
