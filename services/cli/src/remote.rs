@@ -62,7 +62,11 @@ fn error_of(v: &Value) -> Option<&str> {
 
 pub fn submit(mission: &Path, wait: bool, out: Option<&Path>, z: &ZenohOpts) -> Result<()> {
     let bytes = std::fs::read(mission).map_err(|e| {
-        InputError::single(&mission.display().to_string(), "", format!("cannot read: {e}"))
+        InputError::single(
+            &mission.display().to_string(),
+            "",
+            format!("cannot read: {e}"),
+        )
     })?;
     let s = z.session()?;
     let v = ask(&s, keys::SUBMIT, bytes, z.timeout())?;
@@ -136,7 +140,11 @@ fn progress_bar(state: &str, done: usize, total: usize, elapsed: Duration) {
 
 pub fn status(id: &str, z: &ZenohOpts) -> Result<()> {
     if !keys::valid_id(id) {
-        bail!(InputError::single("ID", "", format!("{id:?} is not a mission id")));
+        bail!(InputError::single(
+            "ID",
+            "",
+            format!("{id:?} is not a mission id")
+        ));
     }
     let s = z.session()?;
     let v = ask(&s, &keys::status(id), Vec::new(), z.timeout())?;
@@ -149,7 +157,11 @@ pub fn status(id: &str, z: &ZenohOpts) -> Result<()> {
 
 pub fn result(id: &str, out: Option<&Path>, z: &ZenohOpts) -> Result<()> {
     if !keys::valid_id(id) {
-        bail!(InputError::single("ID", "", format!("{id:?} is not a mission id")));
+        bail!(InputError::single(
+            "ID",
+            "",
+            format!("{id:?} is not a mission id")
+        ));
     }
     let s = z.session()?;
     fetch_result(&s, id, out, z)
@@ -186,11 +198,18 @@ fn fetch_result(s: &zenoh::Session, id: &str, out: Option<&Path>, z: &ZenohOpts)
 fn samples_csv(t: &Value) -> String {
     let names = |k: &str| -> Vec<String> {
         t[k].as_array()
-            .map(|a| a.iter().filter_map(|n| n.as_str().map(String::from)).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|n| n.as_str().map(String::from))
+                    .collect()
+            })
             .unwrap_or_default()
     };
     let mut s = String::from("t_s");
-    for n in names("state_names").iter().chain(names("control_names").iter()) {
+    for n in names("state_names")
+        .iter()
+        .chain(names("control_names").iter())
+    {
         s.push(',');
         s.push_str(n);
     }

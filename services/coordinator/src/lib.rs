@@ -201,17 +201,19 @@ impl Coordinator {
                 None => error_json(&format!("no mission {id}")),
             },
             keys::FrontDoor::Result(id) => {
-                let state = self.missions.lock().unwrap().get(id).map(|e| e.state.clone());
+                let state = self
+                    .missions
+                    .lock()
+                    .unwrap()
+                    .get(id)
+                    .map(|e| e.state.clone());
                 match state {
                     Some(State::Done) => self
                         .store
                         .result(id)
                         .unwrap_or_else(|| error_json("the stored result cannot be read")),
                     Some(State::Failed(r)) => error_json(&format!("mission {id} failed: {r}")),
-                    Some(s) => error_json(&format!(
-                        "mission {id} is {}: no result yet",
-                        s.name()
-                    )),
+                    Some(s) => error_json(&format!("mission {id} is {}: no result yet", s.name())),
                     None => error_json(&format!("no mission {id}")),
                 }
             }
@@ -224,7 +226,9 @@ impl Coordinator {
     /// Validates and stores a submission; `Err` holds the `{"error"}` reply.
     fn submit(&self, payload: &[u8]) -> Result<String, Vec<u8>> {
         if payload.is_empty() {
-            return Err(error_json("empty submission: the payload must be a mission file (JSON)"));
+            return Err(error_json(
+                "empty submission: the payload must be a mission file (JSON)",
+            ));
         }
         if payload.len() as u64 > MAX_FILE_BYTES_FRONT_DOOR {
             return Err(error_json(&format!(
@@ -303,7 +307,13 @@ impl Coordinator {
 
     /// Stages 1 and 2 of a mission, stored, then its legs queued.
     fn plan(&self, id: &str) {
-        let Some(text) = self.missions.lock().unwrap().get(id).map(|e| e.text.clone()) else {
+        let Some(text) = self
+            .missions
+            .lock()
+            .unwrap()
+            .get(id)
+            .map(|e| e.text.clone())
+        else {
             return;
         };
         let m = match parse_mission("stored mission", &text) {
@@ -567,7 +577,8 @@ impl Coordinator {
                     return match reply.result() {
                         Ok(s) => Ok(s.payload().to_bytes().into_owned()),
                         Err(e) => {
-                            let text = String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
+                            let text =
+                                String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
                             // zenoh answers a query that outlived its timeout with "Timeout"
                             Err(if text == "Timeout" {
                                 "timed out (no answer within --leg-timeout-s)".to_string()

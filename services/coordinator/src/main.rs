@@ -8,7 +8,11 @@ use uavmp_paths::guess::GuessKind;
 use uavmp_pipeline::PlanOptions;
 
 #[derive(Parser)]
-#[command(name = "coordinator", version, about = "uavmp coordinator: front door and leg dispatch")]
+#[command(
+    name = "coordinator",
+    version,
+    about = "uavmp coordinator: front door and leg dispatch"
+)]
 struct Args {
     /// Folder of the crash-safe mission store.
     #[arg(long, default_value = "uavmp-state")]

@@ -8,10 +8,10 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Duration;
 use uavmp_bus::local::{self, SeriesRef, TrajHeader, TrajPublisher};
 use uavmp_bus::{BusError, LegDone, LegJob, LegReply, ZenohArgs, decode, encode, keys, net};
-use uavmp_pipeline::LegResult;
-use uavmp_pipeline::legs::Series;
 use uavmp_model::{Mission, parse_mission};
 use uavmp_paths::guess::GuessKind;
+use uavmp_pipeline::LegResult;
+use uavmp_pipeline::legs::Series;
 use uavmp_pipeline::{PlanOptions, plan_leg_edge, solve_planned_leg};
 use zenoh::Wait;
 
@@ -70,7 +70,12 @@ fn empty_series() -> Series {
 
 /// The reply of a solved leg: its trajectory through iceoryx2 when `publisher` is given
 /// (falling back to zenoh if that fails), the rest as JSON.
-fn done(job: &LegJob, worker: &str, mut leg: LegResult, publisher: Option<&TrajPublisher>) -> Result<LegDone, String> {
+fn done(
+    job: &LegJob,
+    worker: &str,
+    mut leg: LegResult,
+    publisher: Option<&TrajPublisher>,
+) -> Result<LegDone, String> {
     let mut local = false;
     if let Some(p) = publisher {
         let nodes = std::mem::replace(&mut leg.trajectory.nodes, empty_series());
@@ -84,7 +89,9 @@ fn done(job: &LegJob, worker: &str, mut leg: LegResult, publisher: Option<&TrajP
         match p.send(header, &series_ref(&nodes), &series_ref(&samples)) {
             Ok(()) => local = true,
             Err(e) => {
-                eprintln!("gpm-worker {worker}: iceoryx2 send failed ({e}); the trajectory goes by zenoh");
+                eprintln!(
+                    "gpm-worker {worker}: iceoryx2 send failed ({e}); the trajectory goes by zenoh"
+                );
                 leg.trajectory.nodes = nodes;
                 leg.trajectory.samples = samples;
             }
@@ -110,12 +117,18 @@ pub fn run(opts: Options) -> Result<(), BusError> {
     }
     let cleaned = local::clean_stale_resources();
     if cleaned > 0 {
-        println!("gpm-worker {}: removed the iceoryx2 resources of {cleaned} dead processes", opts.id);
+        println!(
+            "gpm-worker {}: removed the iceoryx2 resources of {cleaned} dead processes",
+            opts.id
+        );
     }
     let publisher = match TrajPublisher::create(&opts.id) {
         Ok(p) => Some(p),
         Err(e) => {
-            eprintln!("gpm-worker {}: no iceoryx2 ({e}); trajectories go by zenoh", opts.id);
+            eprintln!(
+                "gpm-worker {}: no iceoryx2 ({e}); trajectories go by zenoh",
+                opts.id
+            );
             None
         }
     };
@@ -143,7 +156,12 @@ pub fn run(opts: Options) -> Result<(), BusError> {
                 );
                 let same_host = job.host == opts.host_id;
                 solve_job(&job, &mut cache).and_then(|leg| {
-                    done(&job, &opts.id, leg, publisher.as_ref().filter(|_| same_host))
+                    done(
+                        &job,
+                        &opts.id,
+                        leg,
+                        publisher.as_ref().filter(|_| same_host),
+                    )
                 })
             }
         };
@@ -160,7 +178,10 @@ pub fn run(opts: Options) -> Result<(), BusError> {
             }
             Err(reason) => {
                 rejected += 1;
-                eprintln!("gpm-worker {}: rejected ({rejected} so far): {reason}", opts.id);
+                eprintln!(
+                    "gpm-worker {}: rejected ({rejected} so far): {reason}",
+                    opts.id
+                );
                 LegReply::Rejected { reason }
             }
         };
@@ -168,7 +189,10 @@ pub fn run(opts: Options) -> Result<(), BusError> {
         if let Err(e) = q.reply(q.key_expr().clone(), bytes).wait() {
             eprintln!("gpm-worker {}: cannot reply: {e}", opts.id);
         }
-        println!("gpm-worker {}: {solved} legs solved, {rejected} jobs rejected", opts.id);
+        println!(
+            "gpm-worker {}: {solved} legs solved, {rejected} jobs rejected",
+            opts.id
+        );
     }
     Ok(())
 }
@@ -203,6 +227,10 @@ mod tests {
         assert!(solve_job(&j, &mut cache).unwrap_err().contains("guess"));
         let mut j = job(uavmp_model::PAPER_MISSION_JSON);
         j.uav = 99;
-        assert!(solve_job(&j, &mut cache).unwrap_err().contains("names no edge"));
+        assert!(
+            solve_job(&j, &mut cache)
+                .unwrap_err()
+                .contains("names no edge")
+        );
     }
 }

@@ -5,7 +5,11 @@ use std::path::PathBuf;
 use uavmp_bus::ZenohArgs;
 
 #[derive(Parser)]
-#[command(name = "gpm-worker", version, about = "uavmp GPM worker: solves legs sent by the coordinator")]
+#[command(
+    name = "gpm-worker",
+    version,
+    about = "uavmp GPM worker: solves legs sent by the coordinator"
+)]
 struct Args {
     /// Worker id, unique in the stack (1-64 of A-Z a-z 0-9 _ . -); default: host name + pid.
     #[arg(long)]
@@ -36,7 +40,11 @@ fn main() -> anyhow::Result<()> {
             .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
             .take(40)
             .collect();
-        format!("{}-{}", if host.is_empty() { "worker" } else { &host }, std::process::id())
+        format!(
+            "{}-{}",
+            if host.is_empty() { "worker" } else { &host },
+            std::process::id()
+        )
     });
     let connect = if a.connect.is_empty() && a.zenoh_config.is_none() {
         vec!["tcp/127.0.0.1:7447".to_string()]

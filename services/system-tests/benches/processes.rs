@@ -63,7 +63,11 @@ fn zenoh_latency(bytes: usize, rounds: usize) -> f64 {
     let mut warm = 0;
     while warm < 5 {
         publ.put(payload.clone()).wait().unwrap();
-        if sub.recv_timeout(Duration::from_millis(500)).unwrap().is_some() {
+        if sub
+            .recv_timeout(Duration::from_millis(500))
+            .unwrap()
+            .is_some()
+        {
             warm += 1;
         }
     }
@@ -98,7 +102,11 @@ fn iceoryx2_latency(bytes: usize, rounds: usize) -> f64 {
         .publish_subscribe::<[u8]>()
         .open_or_create()
         .unwrap();
-    let publ = ps.publisher_builder().initial_max_slice_len(bytes).create().unwrap();
+    let publ = ps
+        .publisher_builder()
+        .initial_max_slice_len(bytes)
+        .create()
+        .unwrap();
     let sub = ss.subscriber_builder().create().unwrap();
     let payload = vec![7u8; bytes];
     let mut samples = Vec::new();
@@ -143,5 +151,7 @@ fn main() {
     let ms = zenoh_latency(1 << 20, 50);
     println!("\n1 MB payload, zenoh TCP loopback (client → peer), median of 50: {ms:.2} ms");
     let ms = iceoryx2_latency(1 << 20, 50);
-    println!("1 MB payload, iceoryx2 slice sample (loan, write in place, send, read in place), median of 50: {ms:.3} ms");
+    println!(
+        "1 MB payload, iceoryx2 slice sample (loan, write in place, send, read in place), median of 50: {ms:.3} ms"
+    );
 }

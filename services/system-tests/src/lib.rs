@@ -236,8 +236,15 @@ impl Stack {
 pub fn ask(s: &zenoh::Session, key: &str, payload: Vec<u8>, timeout: Duration) -> Value {
     let t0 = Instant::now();
     loop {
-        let remaining = timeout.saturating_sub(t0.elapsed()).max(Duration::from_millis(100));
-        match net::get_once(s, key, payload.clone(), remaining.min(Duration::from_secs(10))) {
+        let remaining = timeout
+            .saturating_sub(t0.elapsed())
+            .max(Duration::from_millis(100));
+        match net::get_once(
+            s,
+            key,
+            payload.clone(),
+            remaining.min(Duration::from_secs(10)),
+        ) {
             Ok(Some(r)) => {
                 let bytes = r.unwrap_or_else(|e| e);
                 return serde_json::from_slice(&bytes)

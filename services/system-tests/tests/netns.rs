@@ -39,15 +39,38 @@ fn a_worker_in_another_network_namespace_takes_legs() {
     let host_ip = format!("10.{b}.{a}.1");
     let ns_ip = format!("10.{b}.{a}.2");
     let made = ip(&["netns", "add", &ns.name])
-        && ip(&["link", "add", &ns.host_if, "type", "veth", "peer", "name", &peer_if])
+        && ip(&[
+            "link",
+            "add",
+            &ns.host_if,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &peer_if,
+        ])
         && ip(&["link", "set", &peer_if, "netns", &ns.name])
         && ip(&["addr", "add", &format!("{host_ip}/30"), "dev", &ns.host_if])
         && ip(&["link", "set", &ns.host_if, "up"])
-        && ip(&["netns", "exec", &ns.name, "ip", "addr", "add", &format!("{ns_ip}/30"), "dev", &peer_if])
-        && ip(&["netns", "exec", &ns.name, "ip", "link", "set", &peer_if, "up"])
+        && ip(&[
+            "netns",
+            "exec",
+            &ns.name,
+            "ip",
+            "addr",
+            "add",
+            &format!("{ns_ip}/30"),
+            "dev",
+            &peer_if,
+        ])
+        && ip(&[
+            "netns", "exec", &ns.name, "ip", "link", "set", &peer_if, "up",
+        ])
         && ip(&["netns", "exec", &ns.name, "ip", "link", "set", "lo", "up"]);
     if !made {
-        println!("SKIPPED: cannot make a network namespace with a veth pair here (needs root and iproute2)");
+        println!(
+            "SKIPPED: cannot make a network namespace with a veth pair here (needs root and iproute2)"
+        );
         return;
     }
     let mut st = Stack::new("netns");
@@ -63,8 +86,10 @@ fn a_worker_in_another_network_namespace_takes_legs() {
         .args(["--host-id", "elsewhere"]);
     st.start_worker_cmd("far", cmd);
     let s = st.client();
-    let id = submit(&s, &std::fs::read(repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")).unwrap())
-        ["mission_id"]
+    let id = submit(
+        &s,
+        &std::fs::read(repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")).unwrap(),
+    )["mission_id"]
         .as_str()
         .expect("accepted")
         .to_string();
@@ -73,5 +98,8 @@ fn a_worker_in_another_network_namespace_takes_legs() {
     assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
     let wlog = st.worker("far").log_text();
     assert!(wlog.contains("4 legs solved"), "{}", st.logs());
-    assert!(wlog.contains("trajectory via zenoh") && !wlog.contains("via iceoryx2"), "{wlog}");
+    assert!(
+        wlog.contains("trajectory via zenoh") && !wlog.contains("via iceoryx2"),
+        "{wlog}"
+    );
 }

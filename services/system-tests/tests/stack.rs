@@ -89,23 +89,32 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
         let e = v["error"]
             .as_str()
             .unwrap_or_else(|| panic!("{what}: no error in {v}"));
-        assert!(e.contains(expected), "{what}: {e:?} does not mention {expected:?}");
+        assert!(
+            e.contains(expected),
+            "{what}: {e:?} does not mention {expected:?}"
+        );
     }
-    let v = ask(&s, "uavmp/missions/nope/status", Vec::new(), Duration::from_secs(10));
+    let v = ask(
+        &s,
+        "uavmp/missions/nope/status",
+        Vec::new(),
+        Duration::from_secs(10),
+    );
     assert!(v["error"].as_str().unwrap().contains("no mission"));
-    let v = ask(&s, "uavmp/missions/x/y/z", Vec::new(), Duration::from_secs(10));
+    let v = ask(
+        &s,
+        "uavmp/missions/x/y/z",
+        Vec::new(),
+        Duration::from_secs(10),
+    );
     assert!(v["error"].is_string());
     // garbage on the internal keys: the worker's job queryable and the workers' liveliness space
     for junk in [vec![0u8; 3], vec![0xff; 100], b"{\"leg\": 1}".to_vec()] {
-        let r = uavmp_bus::net::get_once(
-            &s,
-            &keys::worker_jobs("w"),
-            junk,
-            Duration::from_secs(10),
-        )
-        .unwrap()
-        .expect("the worker answers")
-        .unwrap();
+        let r =
+            uavmp_bus::net::get_once(&s, &keys::worker_jobs("w"), junk, Duration::from_secs(10))
+                .unwrap()
+                .expect("the worker answers")
+                .unwrap();
         let reply: uavmp_bus::LegReply = uavmp_bus::decode(&r).unwrap();
         assert!(matches!(reply, uavmp_bus::LegReply::Rejected { .. }));
     }
@@ -122,8 +131,16 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
     let stt = wait_done(&s, &id, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
     assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
-    let stats = ask(&s, keys::COORDINATOR_STATS, Vec::new(), Duration::from_secs(10));
-    assert!(stats["rejected_submissions"].as_u64().unwrap() >= 6, "{stats}");
+    let stats = ask(
+        &s,
+        keys::COORDINATOR_STATS,
+        Vec::new(),
+        Duration::from_secs(10),
+    );
+    assert!(
+        stats["rejected_submissions"].as_u64().unwrap() >= 6,
+        "{stats}"
+    );
     assert!(st.coordinator.as_mut().unwrap().alive());
     assert!(st.worker("w").alive());
     assert!(st.worker("w").log_text().contains("jobs rejected"));
@@ -141,7 +158,8 @@ fn a_worker_killed_mid_leg_loses_no_leg() {
         .to_string();
     // The first leg reaches the only worker; kill it while it solves.
     assert!(
-        st.worker("doomed").wait_for("leg 0 of", Duration::from_secs(120)),
+        st.worker("doomed")
+            .wait_for("leg 0 of", Duration::from_secs(120)),
         "{}",
         st.logs()
     );
@@ -169,7 +187,8 @@ fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
         .expect("accepted")
         .to_string();
     assert!(
-        st.worker("w").wait_for("leg 0 of", Duration::from_secs(120)),
+        st.worker("w")
+            .wait_for("leg 0 of", Duration::from_secs(120)),
         "{}",
         st.logs()
     );
@@ -195,10 +214,24 @@ fn a_stuck_worker_times_out_and_a_lying_worker_is_quarantined() {
     // Two fake workers in this process: one holds every job without answering, one answers
     // garbage. Neither may cost the mission a leg.
     let fake = st.client();
-    let stuck_q = fake.declare_queryable(keys::worker_jobs("stuck")).wait().unwrap();
-    let liar_q = fake.declare_queryable(keys::worker_jobs("liar")).wait().unwrap();
-    let _t1 = fake.liveliness().declare_token(keys::worker("stuck")).wait().unwrap();
-    let _t2 = fake.liveliness().declare_token(keys::worker("liar")).wait().unwrap();
+    let stuck_q = fake
+        .declare_queryable(keys::worker_jobs("stuck"))
+        .wait()
+        .unwrap();
+    let liar_q = fake
+        .declare_queryable(keys::worker_jobs("liar"))
+        .wait()
+        .unwrap();
+    let _t1 = fake
+        .liveliness()
+        .declare_token(keys::worker("stuck"))
+        .wait()
+        .unwrap();
+    let _t2 = fake
+        .liveliness()
+        .declare_token(keys::worker("liar"))
+        .wait()
+        .unwrap();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop2 = stop.clone();
     let fakes = std::thread::spawn(move || {
@@ -209,15 +242,25 @@ fn a_stuck_worker_times_out_and_a_lying_worker_is_quarantined() {
                 held.push(q);
             }
             if let Ok(Some(q)) = liar_q.try_recv() {
-                let _ = q.reply(q.key_expr().clone(), vec![0xde, 0xad, 0xbe, 0xef]).wait();
+                let _ = q
+                    .reply(q.key_expr().clone(), vec![0xde, 0xad, 0xbe, 0xef])
+                    .wait();
                 lies += 1;
             }
         }
         (held.len(), lies)
     });
     let c = st.coordinator.as_mut().unwrap();
-    assert!(c.wait_for("worker stuck is up", Duration::from_secs(30)), "{}", c.log_text());
-    assert!(c.wait_for("worker liar is up", Duration::from_secs(30)), "{}", c.log_text());
+    assert!(
+        c.wait_for("worker stuck is up", Duration::from_secs(30)),
+        "{}",
+        c.log_text()
+    );
+    assert!(
+        c.wait_for("worker liar is up", Duration::from_secs(30)),
+        "{}",
+        c.log_text()
+    );
     let s = st.client();
     let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
         .as_str()
@@ -225,19 +268,30 @@ fn a_stuck_worker_times_out_and_a_lying_worker_is_quarantined() {
         .to_string();
     // the honest worker joins once the fakes have had their chance at the first legs
     assert!(
-        st.coordinator.as_mut().unwrap().wait_for("worker liar quarantined", Duration::from_secs(60)),
+        st.coordinator
+            .as_mut()
+            .unwrap()
+            .wait_for("worker liar quarantined", Duration::from_secs(60)),
         "{}",
         st.logs()
     );
     st.start_worker("honest");
     let stt = wait_done(&s, &id, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
-    assert_eq!(leg_keys(&result(&s, &id)), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
+    assert_eq!(
+        leg_keys(&result(&s, &id)),
+        vec![(1, 0), (1, 1), (2, 0), (2, 1)]
+    );
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     let (held, lies) = fakes.join().unwrap();
     assert!(held >= 1 && lies >= 1, "held {held}, lies {lies}");
     let clog = st.coordinator.as_ref().unwrap().log_text();
     assert!(clog.contains("timed out"), "{clog}");
-    let stats = ask(&s, keys::COORDINATOR_STATS, Vec::new(), Duration::from_secs(10));
+    let stats = ask(
+        &s,
+        keys::COORDINATOR_STATS,
+        Vec::new(),
+        Duration::from_secs(10),
+    );
     assert!(stats["rejected_internal"].as_u64().unwrap() >= 1, "{stats}");
 }

@@ -1,6 +1,7 @@
 //! The one place where uavmp's planner processes meet their carriers: every message type
 //! (`msg`), the binary codec of internal messages (`codec`), the key expressions (`keys`),
-//! the zenoh carrier (`net`) and the same-host iceoryx2 carrier of trajectories (`local`). The stage libraries know nothing of this crate.
+//! the zenoh carrier (`net`) and the same-host iceoryx2 carrier of trajectories (`local`).
+//! The stage libraries know nothing of this crate.
 //! Protocol: docs/protocol.md.
 
 pub mod codec;
@@ -10,7 +11,5 @@ pub mod msg;
 pub mod net;
 
 pub use codec::{CodecError, MAX_MESSAGE_BYTES, decode, encode};
-pub use msg::{
-    Event, LegDone, LegJob, LegReply, StatusReply, SubmitReply, WireNode, error_json,
-};
+pub use msg::{Event, LegDone, LegJob, LegReply, StatusReply, SubmitReply, WireNode, error_json};
 pub use net::{BusError, ZenohArgs, open_session};

@@ -148,7 +148,13 @@ impl TrajPublisher {
         header.samples = m as u32;
         let mut sample = self.publisher.loan_slice_uninit(n + m).map_err(iox)?;
         *sample.user_header_mut() = header;
-        let sample = sample.write_from_fn(|i| if i < n { nodes.row(i) } else { samples.row(i - n) });
+        let sample = sample.write_from_fn(|i| {
+            if i < n {
+                nodes.row(i)
+            } else {
+                samples.row(i - n)
+            }
+        });
         sample.send().map_err(iox)?;
         Ok(())
     }
@@ -216,7 +222,12 @@ impl TrajSubscriber {
 
     /// The trajectory of (mission, leg, attempt) if it has arrived; other samples are
     /// dropped (stale attempts). `Err` for a sample that names the leg but does not fit.
-    pub fn take(&self, mission_hash: u64, leg: u32, attempt: u32) -> Result<Option<TrajJson>, BusError> {
+    pub fn take(
+        &self,
+        mission_hash: u64,
+        leg: u32,
+        attempt: u32,
+    ) -> Result<Option<TrajJson>, BusError> {
         while let Some(sample) = self.subscriber.receive().map_err(iox)? {
             let h = *sample.user_header();
             if (h.mission_hash, h.leg, h.attempt) != (mission_hash, leg, attempt) {
@@ -250,7 +261,9 @@ pub fn splice(leg_json: &str, t: &TrajJson) -> Result<String, BusError> {
     for (key, body) in [("nodes", &t.nodes), ("samples", &t.samples)] {
         let hole = format!("\"{key}\":{EMPTY_SERIES}");
         if out.matches(&hole).count() != 1 {
-            return Err(BusError::Other(format!("the leg has no single empty {key}")));
+            return Err(BusError::Other(format!(
+                "the leg has no single empty {key}"
+            )));
         }
         out = out.replacen(&hole, &format!("\"{key}\":{body}"), 1);
     }

@@ -99,7 +99,9 @@ pub struct LegDone {
 pub enum LegReply {
     Done(LegDone),
     /// The worker could not take the job (bad message, unknown leg, solver panic).
-    Rejected { reason: String },
+    Rejected {
+        reason: String,
+    },
 }
 
 /// Front door: the answer to a submission.

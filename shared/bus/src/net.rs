@@ -60,7 +60,10 @@ impl ZenohArgs {
                 .map_err(|e| BusError::Config(format!("{key} = {value}: {e}")))
         };
         if let Some(mode) = &self.mode {
-            set("mode", serde_json::to_string(mode).expect("a string encodes"))?;
+            set(
+                "mode",
+                serde_json::to_string(mode).expect("a string encodes"),
+            )?;
         }
         if !self.connect.is_empty() {
             set("connect/endpoints", json_list(&self.connect))?;

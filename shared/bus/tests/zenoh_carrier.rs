@@ -87,6 +87,9 @@ fn a_job_and_its_reply_cross_the_carrier() {
         .unwrap()
         .expect("a reply")
         .unwrap();
-    assert!(matches!(decode::<LegReply>(&garbage).unwrap(), LegReply::Rejected { .. }));
+    assert!(matches!(
+        decode::<LegReply>(&garbage).unwrap(),
+        LegReply::Rejected { .. }
+    ));
     worker.join().unwrap();
 }
