@@ -21,6 +21,9 @@ fn main() {
     {
         opts.sqp.control_penalty = vec![e, e, 0.0];
     }
+    if std::env::var("GPM_LS_MULTIPLIERS").is_ok() {
+        opts.sqp.least_squares_multiplier_start = true;
+    }
     if std::env::var("GPM_NO_ACTIVE_SET").is_ok() {
         opts.sqp.active_set_qps = false;
     }

@@ -88,7 +88,9 @@ enum Attempt {
     Failed,
 }
 
-fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
+/// Solves the KKT system of the QP restricted to the equality rows and the `active`
+/// inequality rows (as equalities): the step and the full dual vector.
+fn attempt_raw(qp: &QpView, active: &[bool]) -> Option<(Vec<f64>, Vec<f64>)> {
     let n = qp.nvar;
     let m = qp.m_eq + qp.m_in;
     debug_assert_eq!(active.len(), qp.m_in);
@@ -149,12 +151,8 @@ fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
     for s in signs.iter_mut().skip(n) {
         *s = -1;
     }
-    let Ok(opts) = QDLDLSettingsBuilder::default().Dsigns(signs).build() else {
-        return Attempt::Failed;
-    };
-    let Ok(mut f) = QDLDLFactorisation::new(&k, Some(opts)) else {
-        return Attempt::Failed;
-    };
+    let opts = QDLDLSettingsBuilder::default().Dsigns(signs).build().ok()?;
+    let mut f = QDLDLFactorisation::new(&k, Some(opts)).ok()?;
     let mut rhs = vec![0.0; dim];
     for v in 0..n {
         rhs[v] = -qp.q[v];
@@ -192,7 +190,7 @@ fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
         }
     }
     if sol.iter().any(|v| !v.is_finite()) {
-        return Attempt::Failed;
+        return None;
     }
     let x = sol[..n].to_vec();
     let mut z = vec![0.0; m];
@@ -201,6 +199,16 @@ fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
             z[r] = sol[k];
         }
     }
+    Some((x, z))
+}
+
+fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
+    let Some((x, mut z)) = attempt_raw(qp, active) else {
+        return Attempt::Failed;
+    };
+    let m = qp.m_eq + qp.m_in;
+    let (ar, ac, av) = qp.a;
+    let norm = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
     // The acceptance test: the full QP's KKT conditions.
     let mut ax = vec![0.0; m];
     for i in 0..ar.len() {
@@ -216,7 +224,7 @@ fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
                 diag(&format!("eq row {r} residual {:e}", ax[r] - qp.b[r]));
                 return Attempt::Failed;
             }
-        } else if kidx[r].is_some() {
+        } else if active[r - qp.m_eq] {
             if (ax[r] - qp.b[r]).abs() > tol {
                 diag(&format!("active row {r} residual {:e}", ax[r] - qp.b[r]));
                 return Attempt::Failed;
@@ -237,4 +245,24 @@ fn attempt(qp: &QpView, active: &[bool]) -> Attempt {
         diag(&format!("adjust: +{} −{}", add.len(), drop.len()));
         Attempt::Adjust { add, drop }
     }
+}
+
+/// Least-squares multipliers of the equality rows, y = argmin ‖q + A_eqᵀy‖ (from the KKT
+/// system with P = I and no inequality rows), as a full dual vector (inequality duals 0).
+/// One factorisation: a cheap stand-in for the multiplier-only first QP.
+pub(crate) fn least_squares_duals(qp: &QpView) -> Option<Vec<f64>> {
+    let ones = vec![1.0; qp.nvar];
+    let idx: Vec<usize> = (0..qp.nvar).collect();
+    let zeros = vec![0.0; qp.m_eq + qp.m_in];
+    let view = QpView {
+        nvar: qp.nvar,
+        p: (&idx, &idx, &ones),
+        q: qp.q,
+        a: qp.a,
+        b: &zeros,
+        m_eq: qp.m_eq,
+        m_in: qp.m_in,
+    };
+    let none = vec![false; qp.m_in];
+    attempt_raw(&view, &none).map(|(_, z)| z)
 }

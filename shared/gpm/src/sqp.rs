@@ -41,6 +41,10 @@ pub struct SqpSettings {
     pub reuse_qp: bool,
     /// Spend the first QP on multiplier estimates only (its step is discarded).
     pub multiplier_start: bool,
+    /// Take those first multipliers from one least-squares KKT solve (equality rows only)
+    /// instead of a Clarabel QP. Off: on the article legs it saved ~15 % of the interior-point
+    /// iterations but led T5→T4 into a local optimum 0.1 s worse.
+    pub least_squares_multiplier_start: bool,
     /// ε_i of [`Transcription::set_control_penalty`] per control (empty: none).
     pub control_penalty: Vec<f64>,
     /// Try each QP first on the previous QP's active set (one KKT factorisation, accepted
@@ -64,6 +68,7 @@ impl Default for SqpSettings {
             qp_equilibrate: false,
             reuse_qp: true,
             multiplier_start: true,
+            least_squares_multiplier_start: false,
             control_penalty: Vec::new(),
             active_set_qps: true,
             verbose: false,
@@ -669,6 +674,29 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
                 qp.m_eq + qp.m_in,
                 qp.m_eq
             );
+        }
+        if s.least_squares_multiplier_start
+            && s.multiplier_start
+            && stats.qps == 0
+            && it.y.iter().all(|v| *v == 0.0)
+        {
+            let view = crate::eqp::QpView {
+                nvar: qp.nvar,
+                p: (&qp.p.r, &qp.p.c, &qp.p.v),
+                q: &qp.q,
+                a: (&qp.a.r, &qp.a.c, &qp.a.v),
+                b: &qp.b,
+                m_eq: qp.m_eq,
+                m_in: qp.m_in,
+            };
+            if let Some(z) = crate::eqp::least_squares_duals(&view) {
+                take_duals(&mut it, &z, &path_rows, qp.m_eq, 1.0);
+                if it.y.iter().any(|v| *v != 0.0) {
+                    stats.qps += 1;
+                    stats.active_set_qps += 1;
+                    continue;
+                }
+            }
         }
         let tq = Instant::now();
         let mut eqp_result = None;
