@@ -21,6 +21,12 @@ fn main() {
     {
         opts.sqp.control_penalty = vec![e, e, 0.0];
     }
+    if let Some(h) = std::env::var("GPM_COARSE")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    {
+        opts.coarse_start_interval_s = (h > 0.0).then_some(h);
+    }
     if std::env::var("GPM_LS_MULTIPLIERS").is_ok() {
         opts.sqp.least_squares_multiplier_start = true;
     }

@@ -264,6 +264,9 @@ pub struct LegOptions {
     /// guesses (SI above all) underestimate how long the turns take.
     pub duration_margin: f64,
     pub obstacle_margin_m: f64,
+    /// Solve first on a coarse mesh (intervals at most this long, same points per interval)
+    /// and start the real mesh from that solution instead of the guess; None: off.
+    pub coarse_start_interval_s: Option<f64>,
     pub sqp: SqpSettings,
     pub integration: IntegrationSettings,
 }
@@ -276,6 +279,7 @@ impl Default for LegOptions {
             min_intervals: 4,
             duration_margin: 1.1,
             obstacle_margin_m: 50.0,
+            coarse_start_interval_s: None,
             sqp: SqpSettings {
                 control_penalty: LEG_CONTROL_PENALTY.to_vec(),
                 ..SqpSettings::default()
@@ -450,7 +454,38 @@ pub fn solve_leg(
         margin_m: opts.obstacle_margin_m,
     };
     let mesh = opts.mesh_for(guess.duration_s());
-    let gpm = solve(&leg, &mesh, &guess.to_guess(), &opts.sqp);
+    let mut first = guess.to_guess();
+    let mut coarse_stats = None;
+    if let Some(h) = opts.coarse_start_interval_s {
+        let k = (guess.duration_s() * opts.duration_margin / h).ceil() as usize;
+        let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
+        if cm.intervals() < mesh.intervals() {
+            let c = solve(&leg, &cm, &first, &opts.sqp);
+            if c.status.is_converged() {
+                let r = c.resample(1.0);
+                first = Guess {
+                    t: r.t,
+                    x: r.x,
+                    u: Some(r.u),
+                };
+            }
+            coarse_stats = Some(c.stats);
+        }
+    }
+    let mut gpm = solve(&leg, &mesh, &first, &opts.sqp);
+    if let Some(c) = coarse_stats {
+        // Count the coarse solve in the totals: it is part of this leg's cost.
+        let st = &mut gpm.stats;
+        st.coarse_qps = c.qps;
+        st.qps += c.qps;
+        st.elastic_qps += c.elastic_qps;
+        st.regularised_retries += c.regularised_retries;
+        st.ipm_iterations += c.ipm_iterations;
+        st.active_set_qps += c.active_set_qps;
+        st.active_set_rejections += c.active_set_rejections;
+        st.time_s += c.time_s;
+        st.qp_time_s += c.qp_time_s;
+    }
     let verification = verify_leg(&leg, &gpm, &opts.integration);
     let summary = summarize(&leg, &verification.dense);
     LegSolution {

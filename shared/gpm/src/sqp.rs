@@ -104,6 +104,9 @@ pub struct SolveStats {
     /// they satisfied the full QP's optimality conditions), and attempts that did not.
     pub active_set_qps: usize,
     pub active_set_rejections: usize,
+    /// QPs of the coarse-mesh start (`LegOptions::coarse_start_interval_s`), included in
+    /// the counts above.
+    pub coarse_qps: usize,
     pub time_s: f64,
     pub qp_time_s: f64,
     pub n_variables: usize,
