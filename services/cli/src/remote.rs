@@ -125,7 +125,7 @@ pub fn submit(mission: &Path, wait: bool, out: Option<&Path>, z: &ZenohOpts) -> 
 
 fn progress_bar(state: &str, done: usize, total: usize, elapsed: Duration) {
     let width = 30;
-    let filled = if total == 0 { 0 } else { done * width / total };
+    let filled = (done * width).checked_div(total).unwrap_or(0).min(width);
     let mut err = std::io::stderr().lock();
     let _ = write!(
         err,

@@ -553,10 +553,14 @@ impl Coordinator {
     }
 
     fn undo_attempt(&self, id: &str, leg: u32) {
-        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
-            if let Some(a) = e.attempts.get_mut(&leg) {
-                *a = a.saturating_sub(1);
-            }
+        if let Some(a) = self
+            .missions
+            .lock()
+            .unwrap()
+            .get_mut(id)
+            .and_then(|e| e.attempts.get_mut(&leg))
+        {
+            *a = a.saturating_sub(1);
         }
     }
 

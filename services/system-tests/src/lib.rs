@@ -232,6 +232,22 @@ impl Stack {
     }
 }
 
+impl Drop for Stack {
+    /// Stops the processes, then removes the scratch folder unless the test failed (its
+    /// logs are then kept for reading).
+    fn drop(&mut self) {
+        if let Some(c) = self.coordinator.as_mut() {
+            c.kill();
+        }
+        for w in &mut self.workers {
+            w.kill();
+        }
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
 /// One JSON answer on `key` (retried while no queryable answers, up to `timeout`).
 pub fn ask(s: &zenoh::Session, key: &str, payload: Vec<u8>, timeout: Duration) -> Value {
     let t0 = Instant::now();

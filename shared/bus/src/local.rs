@@ -57,10 +57,10 @@ pub fn clean_stale_resources() -> usize {
     set_log_level(LogLevel::Error);
     let mut n = 0;
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
-        if let NodeState::Dead(view) = state {
-            if view.try_remove_stale_resources().is_ok() {
-                n += 1;
-            }
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            n += 1;
         }
         CallbackProgression::Continue
     });

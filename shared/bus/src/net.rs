@@ -96,14 +96,17 @@ pub fn bytes_of(p: Option<&zenoh::bytes::ZBytes>) -> Vec<u8> {
     p.map(|b| b.to_bytes().into_owned()).unwrap_or_default()
 }
 
-/// Sends `payload` to `key` with `get` and returns the first reply's payload (an error
-/// reply's payload as `Err`), or `Ok(None)` when no reply came within `timeout`.
+/// A reply's payload: `Ok` for a normal reply, `Err` for an error reply.
+pub type ReplyBytes = Result<Vec<u8>, Vec<u8>>;
+
+/// Sends `payload` to `key` with `get` and returns the first reply's payload, or
+/// `Ok(None)` when no reply came within `timeout`.
 pub fn get_once(
     session: &zenoh::Session,
     key: &str,
     payload: Vec<u8>,
     timeout: std::time::Duration,
-) -> Result<Option<Result<Vec<u8>, Vec<u8>>>, BusError> {
+) -> Result<Option<ReplyBytes>, BusError> {
     let rx = session
         .get(key)
         .payload(payload)
