@@ -33,13 +33,24 @@ fn scene(m: &Mission, title: &str) -> Panel {
         equal_aspect: true,
         ..Panel::default()
     };
+    // Each dome: its ground footprint (filled) and its keep-out circle at 4 km altitude.
     for o in &m.obstacles {
+        let centre = (o.x_m / 1000.0, o.y_m / 1000.0);
         p.discs.push(Disc {
-            centre: (o.x_m / 1000.0, o.y_m / 1000.0),
+            centre,
             radius: o.radius_m / 1000.0,
             colour: uavmp_plot::RED,
             filled: true,
         });
+        let r4 = o.keep_out_radius(4000.0) / 1000.0;
+        if r4 > 0.0 {
+            p.discs.push(Disc {
+                centre,
+                radius: r4,
+                colour: uavmp_plot::RED,
+                filled: false,
+            });
+        }
     }
     p.markers.push(Markers {
         label: Some("entry".into()),
