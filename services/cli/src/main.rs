@@ -2,8 +2,8 @@
 //! libraries; input problems exit with code 2 and a message naming the field.
 
 mod commands;
-mod remote;
 mod experiment;
+mod remote;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -52,6 +52,11 @@ enum Command {
     Assign { problem: PathBuf },
     /// Stage 3 for one leg: `{"from", "to", "obstacles", "aircraft", "initial_guess", "nodes"}`.
     Leg { request: PathBuf },
+    /// The article's experiments with tables and figures.
+    Experiment {
+        #[command(subcommand)]
+        which: experiment::ExperimentCmd,
+    },
     /// Submit a mission to the planner stack over zenoh; prints its id.
     Submit {
         mission: PathBuf,
@@ -78,11 +83,6 @@ enum Command {
         #[command(flatten)]
         zenoh: remote::ZenohOpts,
     },
-    /// The article's experiments with tables and figures.
-    Experiment {
-        #[command(subcommand)]
-        which: experiment::ExperimentCmd,
-    },
 }
 
 fn main() -> ExitCode {
@@ -102,6 +102,7 @@ fn main() -> ExitCode {
         Command::Path { request } => commands::path(&request),
         Command::Assign { problem } => commands::assign(&problem),
         Command::Leg { request } => commands::leg(&request),
+        Command::Experiment { which } => experiment::run(which),
         Command::Submit {
             mission,
             wait,
@@ -110,7 +111,6 @@ fn main() -> ExitCode {
         } => remote::submit(&mission, wait, out.as_deref(), &zenoh),
         Command::Status { id, zenoh } => remote::status(&id, &zenoh),
         Command::Result { id, out, zenoh } => remote::result(&id, out.as_deref(), &zenoh),
-        Command::Experiment { which } => experiment::run(which),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
