@@ -240,7 +240,7 @@ pub fn avoid(
         .tol_gap_abs(1e-6)
         .tol_gap_rel(1e-6)
         .tol_feas(1e-7)
-        .iterative_refinement_max_iter(3)
+        .iterative_refinement_enable(false)
         .presolve_enable(false)
         .build()
         .ok()?;
