@@ -52,36 +52,34 @@ fn scene(m: &Mission, title: &str) -> Panel {
             });
         }
     }
-    p.markers.push(Markers {
-        label: Some("entry".into()),
-        colour: uavmp_plot::RED,
-        shape: Shape::Square,
-        points: m
-            .uavs
-            .iter()
-            .map(|u| (u.entry.x_m / 1000.0, u.entry.y_m / 1000.0))
-            .collect(),
-    });
-    p.markers.push(Markers {
-        label: Some("exit".into()),
-        colour: uavmp_plot::GREEN,
-        shape: Shape::Square,
-        points: m
-            .uavs
-            .iter()
-            .map(|u| (u.exit.x_m / 1000.0, u.exit.y_m / 1000.0))
-            .collect(),
-    });
-    p.markers.push(Markers {
-        label: Some("target".into()),
-        colour: uavmp_plot::PINK,
-        shape: Shape::HollowCircle,
-        points: m
-            .targets
-            .iter()
-            .map(|t| (t.state.x_m / 1000.0, t.state.y_m / 1000.0))
-            .collect(),
-    });
+    let at = |s: &uavmp_model::State| (s.x_m / 1000.0, s.y_m / 1000.0);
+    for (label, colour, shape, points) in [
+        (
+            "entry",
+            uavmp_plot::RED,
+            Shape::Square,
+            m.uavs.iter().map(|u| at(&u.entry)).collect(),
+        ),
+        (
+            "exit",
+            uavmp_plot::GREEN,
+            Shape::Square,
+            m.uavs.iter().map(|u| at(&u.exit)).collect(),
+        ),
+        (
+            "target",
+            uavmp_plot::PINK,
+            Shape::HollowCircle,
+            m.targets.iter().map(|t| at(&t.state)).collect::<Vec<_>>(),
+        ),
+    ] {
+        p.markers.push(Markers {
+            label: Some(label.into()),
+            colour,
+            shape,
+            points,
+        });
+    }
     p
 }
 

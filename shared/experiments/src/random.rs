@@ -19,7 +19,7 @@ use uavmp_paths::classes::{LegClass, RandomLeg, random_legs};
 use uavmp_paths::guess::{GuessKind, build};
 use uavmp_paths::mission_graph;
 use uavmp_pipeline::assignment::assign;
-use uavmp_pipeline::legs::solve_leg_from;
+use uavmp_pipeline::legs::solve_leg_with;
 use uavmp_plot::{Figure, Line, Markers, PALETTE, Panel, Shape, write};
 
 #[derive(Debug, Clone)]
@@ -147,23 +147,15 @@ fn run_sample(
             flown_length_m: f64::NAN,
         };
     };
-    let run = solve_leg_from(
-        kind,
-        &leg.from,
-        &leg.to,
-        &leg.obstacles,
-        ac,
-        Some(&leg.cbc),
-        opts,
-    )
-    .expect("the CBC path is given");
+    let guess_length_m = guess.length_m;
+    let run = solve_leg_with(guess, &leg.from, &leg.to, &leg.obstacles, ac, opts);
     let out = run.output();
     Sample {
         class,
         leg: id,
         guess: kind.name().into(),
         guess_ms,
-        guess_length_m: guess.length_m,
+        guess_length_m,
         status: out.status.into(),
         t_f_s: out.t_f_s,
         qps: out.iterations,

@@ -152,6 +152,12 @@ pub fn evaluate_routes(
     }
 }
 
+/// Whether a mission is the article's scenario (its Tables 2 and 3), whatever its name.
+pub fn is_article_mission(m: &Mission) -> bool {
+    uavmp_model::parse_mission("embedded", uavmp_model::PAPER_MISSION_JSON)
+        .is_ok_and(|p| p.uavs == m.uavs && p.targets == m.targets && p.obstacles == m.obstacles)
+}
+
 /// The article's assignment (its Table 4): UAV1 → 5, 4; UAV2 → 1, 2; UAV3 → 3.
 pub fn article_table4() -> Vec<(u32, Vec<u32>)> {
     vec![(1, vec![5, 4]), (2, vec![1, 2]), (3, vec![3])]

@@ -182,14 +182,26 @@ pub fn solve_leg_from(
     cbc: Option<&PlannedPath>,
     opts: &LegOptions,
 ) -> Result<LegRun, uavmp_paths::NoPath> {
-    let t0 = Instant::now();
     let guess = build(kind, from, to, obstacles, aircraft, cbc)?;
+    Ok(solve_leg_with(guess, from, to, obstacles, aircraft, opts))
+}
+
+/// Solves one leg from a guess already built; `solve_ms` times the GPM solve alone.
+pub fn solve_leg_with(
+    guess: TimedGuess,
+    from: &StateRad,
+    to: &StateRad,
+    obstacles: &[Obstacle],
+    aircraft: &Aircraft,
+    opts: &LegOptions,
+) -> LegRun {
+    let t0 = Instant::now();
     let solution = solve_leg(aircraft, from, to, obstacles, &to_gpm_guess(&guess), opts);
-    Ok(LegRun {
+    LegRun {
         guess,
         solution,
         solve_ms: t0.elapsed().as_secs_f64() * 1e3,
-    })
+    }
 }
 
 impl LegRun {

@@ -1,7 +1,9 @@
 //! The whole mission in one process (`uavmp plan`): edge graph, assignment, every leg solved
 //! by GPM in parallel from its guess, and the mission result document (docs/cli.md).
 
-use crate::assignment::{AssignError, RouteSetEvaluation, article_table4, assign, evaluate_routes};
+use crate::assignment::{
+    AssignError, RouteSetEvaluation, article_table4, assign, evaluate_routes, is_article_mission,
+};
 use crate::legs::{LegOutput, solve_leg_from};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -137,7 +139,7 @@ pub fn plan_head(m: &Mission, opts: &PlanOptions) -> Result<PlanHead, PlanError>
     let assignment = assign(m, &edges, opts.assign_time_limit_s, opts.seed)?;
     let t_assign_ms = t1.elapsed().as_secs_f64() * 1e3;
     let article_assignment =
-        (m.name == "paper-3uav-5tgt").then(|| evaluate_routes(m, &edges, &article_table4()));
+        is_article_mission(m).then(|| evaluate_routes(m, &edges, &article_table4()));
     let jobs = legs_of(m, &assignment);
     let mut legs = Vec::with_capacity(jobs.len());
     for (uav, index, from, to) in jobs {
