@@ -124,30 +124,10 @@ impl OcpProblem for AircraftLeg {
         Bound::new(1.0, 1e5)
     }
     fn initial_state(&self) -> Vec<Option<f64>> {
-        let s = &self.start;
-        vec![
-            Some(s.x),
-            Some(s.y),
-            Some(s.h),
-            Some(s.v),
-            Some(s.pitch),
-            Some(s.course),
-            None,
-            Some(s.roll),
-        ]
+        boundary(&self.start)
     }
     fn final_state(&self) -> Vec<Option<f64>> {
-        let s = &self.end;
-        vec![
-            Some(s.x),
-            Some(s.y),
-            Some(s.h),
-            Some(s.v),
-            Some(s.pitch),
-            Some(s.course),
-            None,
-            Some(s.roll),
-        ]
+        boundary(&self.end)
     }
     /// GPM-NOTES: positions by 10 km, speed by 100 m/s, time by 100 s, angles in rad;
     /// the angle rates by their ~0.1 rad/s bounds.
@@ -160,6 +140,13 @@ impl OcpProblem for AircraftLeg {
     fn time_scale(&self) -> f64 {
         100.0
     }
+}
+
+/// The seven fixed boundary values of SPEC (x, y, h, V, γ, ψ, μ); α is free.
+fn boundary(s: &StateRad) -> Vec<Option<f64>> {
+    let mut v: Vec<Option<f64>> = state_vector(s).into_iter().map(Some).collect();
+    v[ALPHA] = None;
+    v
 }
 
 /// A first guess for a leg: states (and optionally controls) sampled along a path, time
