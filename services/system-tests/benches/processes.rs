@@ -5,7 +5,7 @@
 //! `UAVMP_BENCH_QUICK=1` uses the 2-UAV test mission instead of the article's.
 
 use std::time::{Duration, Instant};
-use uavmp_bus::{ZenohArgs, net};
+use uavmp_bus::net;
 use uavmp_system_tests::*;
 use zenoh::Wait;
 
@@ -36,25 +36,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// One-way latency of `bytes` from a publisher session to a subscriber session.
 fn zenoh_latency(bytes: usize, rounds: usize) -> f64 {
-    let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let a = net::open_session(
-        &ZenohArgs {
-            listen: vec![ep.clone()],
-            mode: Some("peer".into()),
-            ..ZenohArgs::default()
-        },
-        Duration::from_secs(5),
-    )
-    .unwrap();
-    let b = net::open_session(
-        &ZenohArgs {
-            connect: vec![ep],
-            mode: Some("client".into()),
-            ..ZenohArgs::default()
-        },
-        Duration::from_secs(5),
-    )
-    .unwrap();
+    let (a, b) = net::loopback_pair(Duration::from_secs(5)).unwrap();
     let sub = b.declare_subscriber("uavmp/bench/graph").wait().unwrap();
     let publ = a.declare_publisher("uavmp/bench/graph").wait().unwrap();
     let payload = vec![7u8; bytes];

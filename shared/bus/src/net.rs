@@ -91,6 +91,32 @@ pub fn open_session(
     }
 }
 
+/// Two sessions on loopback for tests and benchmarks: a peer listening on a free TCP port
+/// and a client connected to it (multicast scouting off, as everywhere).
+pub fn loopback_pair(
+    patience: std::time::Duration,
+) -> Result<(zenoh::Session, zenoh::Session), BusError> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_err(|e| BusError::zenoh(e.to_string()))?
+        .port();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let listen = ZenohArgs {
+        listen: vec![ep.clone()],
+        mode: Some("peer".into()),
+        ..ZenohArgs::default()
+    };
+    let connect = ZenohArgs {
+        connect: vec![ep],
+        mode: Some("client".into()),
+        ..ZenohArgs::default()
+    };
+    Ok((
+        open_session(&listen, patience)?,
+        open_session(&connect, patience)?,
+    ))
+}
+
 /// The payload of a query or sample as bytes.
 pub fn bytes_of(p: Option<&zenoh::bytes::ZBytes>) -> Vec<u8> {
     p.map(|b| b.to_bytes().into_owned()).unwrap_or_default()

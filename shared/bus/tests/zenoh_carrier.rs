@@ -2,38 +2,12 @@
 //! garbage answered with a rejection. Free port, no multicast, a timeout on every wait.
 
 use std::time::Duration;
-use uavmp_bus::{LegDone, LegJob, LegReply, WireNode, ZenohArgs, decode, encode, keys, net};
+use uavmp_bus::{LegDone, LegJob, LegReply, WireNode, decode, encode, keys, net};
 use zenoh::Wait;
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 #[test]
 fn a_job_and_its_reply_cross_the_carrier() {
-    let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let server = net::open_session(
-        &ZenohArgs {
-            listen: vec![ep.clone()],
-            mode: Some("peer".into()),
-            ..ZenohArgs::default()
-        },
-        Duration::from_secs(5),
-    )
-    .unwrap();
-    let client = net::open_session(
-        &ZenohArgs {
-            connect: vec![ep],
-            mode: Some("client".into()),
-            ..ZenohArgs::default()
-        },
-        Duration::from_secs(5),
-    )
-    .unwrap();
+    let (server, client) = net::loopback_pair(Duration::from_secs(5)).unwrap();
     let key = keys::worker_jobs("t1");
     let q = server.declare_queryable(&key).wait().unwrap();
     let worker = std::thread::spawn(move || {
