@@ -10,7 +10,8 @@ use uavmp_model::{
 use uavmp_paths::guess::GuessKind;
 use uavmp_paths::{EdgeRecord, graph, mission_graph};
 use uavmp_pipeline::{
-    LegRequest, PlanOptions, plan_mission, problem_document, run_leg_request, samples_csv,
+    CostTable, LegRequest, PlanOptions, plan_mission, problem_document, run_leg_request,
+    samples_csv,
 };
 
 fn print_json(v: &impl serde::Serialize) -> Result<()> {
@@ -40,7 +41,7 @@ pub fn edges(mission: &Path, problem: bool, no_samples: bool) -> Result<()> {
     let m = load_mission(mission)?;
     let edges = mission_graph(&m);
     if problem {
-        return print_json(&problem_document(&m, &edges, 1.0, 1));
+        return print_json(&problem_document(&m, &CostTable::new(&edges), 1.0, 1));
     }
     let records: Vec<EdgeRecord> = edges
         .iter()

@@ -18,7 +18,7 @@ use uavmp_model::random::{RandomMissionSpec, random_mission};
 use uavmp_paths::classes::{LegClass, RandomLeg, random_legs};
 use uavmp_paths::guess::{GuessKind, build};
 use uavmp_paths::mission_graph;
-use uavmp_pipeline::assignment::assign;
+use uavmp_pipeline::assignment::{CostTable, assign};
 use uavmp_pipeline::legs::solve_leg_with;
 use uavmp_plot::{Figure, Line, Markers, PALETTE, Panel, Shape, write};
 
@@ -284,8 +284,8 @@ fn missions_table(out: &Path, opts: &RandomOptions) -> Result<Vec<PathBuf>, Expe
         let edges = mission_graph(&m);
         let edges_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t1 = Instant::now();
-        let a =
-            assign(&m, &edges, 1.0, opts.seed).map_err(|e| ExperimentError::Plan(e.to_string()))?;
+        let a = assign(&m, &CostTable::new(&edges), 1.0, opts.seed)
+            .map_err(|e| ExperimentError::Plan(e.to_string()))?;
         let assign_ms = t1.elapsed().as_secs_f64() * 1e3;
         writeln!(
             t,

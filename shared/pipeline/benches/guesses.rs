@@ -12,7 +12,7 @@ use uavmp_model::{PAPER_MISSION_JSON, parse_mission};
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::GuessKind;
 use uavmp_paths::mission_graph;
-use uavmp_pipeline::assignment::assign;
+use uavmp_pipeline::assignment::{CostTable, assign};
 use uavmp_pipeline::legs::solve_leg_from;
 use uavmp_pipeline::plan::legs_of;
 
@@ -47,7 +47,7 @@ fn main() {
     if only.is_empty() || only == "paper" {
         let m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
         let edges = mission_graph(&m);
-        let a = assign(&m, &edges, 1.0, 1).unwrap();
+        let a = assign(&m, &CostTable::new(&edges), 1.0, 1).unwrap();
         println!("article mission legs (our assignment), GPM from each guess:");
         println!(
             "{:<22} {:>5} {:>15} {:>9} {:>5} {:>9} {:>9} {:>7}",

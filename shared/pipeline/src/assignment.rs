@@ -10,20 +10,26 @@ use uavmp_model::Mission;
 use uavmp_paths::{Edge, Node};
 
 /// Costs by (from, to, aircraft type); `None` for an infeasible edge.
+#[derive(Debug)]
 pub struct CostTable<'a> {
     costs: HashMap<(Node, Node, &'a str), Option<f64>>,
 }
 
 impl<'a> CostTable<'a> {
+    /// The costs of a planned graph.
     pub fn new(edges: &'a [Edge]) -> Self {
-        let costs = edges
-            .iter()
-            .map(|e| {
-                (
-                    (e.spec.from, e.spec.to, e.spec.aircraft.as_str()),
-                    e.cost_s(),
-                )
-            })
+        Self::from_costs(
+            edges
+                .iter()
+                .map(|e| (e.spec.from, e.spec.to, e.spec.aircraft.as_str(), e.cost_s())),
+        )
+    }
+
+    /// Costs from (from, to, aircraft type, cost) rows, as an edge table on the wire has them.
+    pub fn from_costs(rows: impl IntoIterator<Item = (Node, Node, &'a str, Option<f64>)>) -> Self {
+        let costs = rows
+            .into_iter()
+            .map(|(from, to, ty, cost)| ((from, to, ty), cost))
             .collect();
         CostTable { costs }
     }
@@ -34,8 +40,7 @@ impl<'a> CostTable<'a> {
 }
 
 /// The PROBLEM document of a mission: per UAV its costs in the order of the mission's targets.
-pub fn problem_document(m: &Mission, edges: &[Edge], time_limit_s: f64, seed: u64) -> Value {
-    let table = CostTable::new(edges);
+pub fn problem_document(m: &Mission, table: &CostTable, time_limit_s: f64, seed: u64) -> Value {
     let targets: Vec<u32> = m.targets.iter().map(|t| t.id).collect();
     let uavs: Vec<Value> = m
         .uavs
@@ -88,11 +93,11 @@ pub enum AssignError {
 /// Solves the mission's assignment through its PROBLEM document.
 pub fn assign(
     m: &Mission,
-    edges: &[Edge],
+    costs: &CostTable,
     time_limit_s: f64,
     seed: u64,
 ) -> Result<SolutionOutput, AssignError> {
-    let doc = problem_document(m, edges, time_limit_s, seed);
+    let doc = problem_document(m, costs, time_limit_s, seed);
     let file = parse_problem(&doc.to_string())?;
     let solution = solve(&file.problem, &file.options())?;
     Ok(solution_output(&file, &solution))
@@ -111,10 +116,9 @@ pub struct RouteSetEvaluation {
 /// UAV missing from `routes` flies entry → exit. `None` where an edge is infeasible.
 pub fn evaluate_routes(
     m: &Mission,
-    edges: &[Edge],
+    table: &CostTable,
     routes: &[(u32, Vec<u32>)],
 ) -> RouteSetEvaluation {
-    let table = CostTable::new(edges);
     let mut out = Vec::new();
     for u in &m.uavs {
         let targets = routes

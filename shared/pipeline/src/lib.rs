@@ -6,9 +6,9 @@ pub mod assignment;
 pub mod legs;
 pub mod plan;
 
-pub use assignment::{article_table4, assign, evaluate_routes, problem_document};
+pub use assignment::{CostTable, article_table4, assign, evaluate_routes, problem_document};
 pub use legs::{LegOutput, LegRequest, run_leg_request, samples_csv};
 pub use plan::{
-    LegResult, MissionResult, PlanHead, PlanOptions, PlannedLeg, Timings, plan_head, plan_leg_edge,
-    plan_mission, solve_planned_leg,
+    Assigned, LegResult, MissionResult, PlanHead, PlanOptions, PlannedLeg, Timings, assign_mission,
+    plan_head, plan_leg_edge, plan_mission, solve_planned_leg,
 };

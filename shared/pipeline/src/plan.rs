@@ -2,7 +2,8 @@
 //! by GPM in parallel from its guess, and the mission result document (docs/cli.md).
 
 use crate::assignment::{
-    AssignError, RouteSetEvaluation, article_table4, assign, evaluate_routes, is_article_mission,
+    AssignError, CostTable, RouteSetEvaluation, article_table4, assign, evaluate_routes,
+    is_article_mission,
 };
 use crate::legs::{LegOutput, solve_leg_from};
 use rayon::prelude::*;
@@ -130,46 +131,79 @@ pub struct PlannedLeg {
     pub edge: usize,
 }
 
-/// Edge graph, assignment and legs of a mission (the first half of [`plan_mission`]).
-pub fn plan_head(m: &Mission, opts: &PlanOptions) -> Result<PlanHead, PlanError> {
-    let t0 = Instant::now();
-    let edges = mission_graph(m);
-    let t_edges_ms = t0.elapsed().as_secs_f64() * 1e3;
+/// Stage 2 of a mission on its edge costs: the assignment, the article's own Table 4 under
+/// the same costs when the mission is the article's, and the legs to fly, each on a feasible
+/// edge. The `assigner` process runs exactly this on the edge table it receives.
+#[derive(Debug, Clone)]
+pub struct Assigned {
+    pub assignment: SolutionOutput,
+    pub article_assignment: Option<RouteSetEvaluation>,
+    /// (uav, index in its route, from, to) in route order.
+    pub legs: Vec<(u32, usize, Node, Node)>,
+    pub t_assign_ms: f64,
+}
+
+pub fn assign_mission(
+    m: &Mission,
+    costs: &CostTable,
+    opts: &PlanOptions,
+) -> Result<Assigned, PlanError> {
     let t1 = Instant::now();
-    let assignment = assign(m, &edges, opts.assign_time_limit_s, opts.seed)?;
+    let assignment = assign(m, costs, opts.assign_time_limit_s, opts.seed)?;
     let t_assign_ms = t1.elapsed().as_secs_f64() * 1e3;
     let article_assignment =
-        is_article_mission(m).then(|| evaluate_routes(m, &edges, &article_table4()));
-    let jobs = legs_of(m, &assignment);
-    let mut legs = Vec::with_capacity(jobs.len());
-    for (uav, index, from, to) in jobs {
+        is_article_mission(m).then(|| evaluate_routes(m, costs, &article_table4()));
+    let legs = legs_of(m, &assignment);
+    for &(uav, _, from, to) in &legs {
         let u = m
             .uavs
             .iter()
             .find(|u| u.id == uav)
             .expect("legs come from the mission's UAVs");
-        let edge = find_edge(&edges, from, to, &u.aircraft)
-            .filter(|&k| edges[k].result.is_ok())
-            .ok_or(PlanError::MissingEdge {
+        if costs.cost(from, to, &u.aircraft).is_none() {
+            return Err(PlanError::MissingEdge {
                 uav,
                 from: from.to_string(),
                 to: to.to_string(),
-            })?;
-        legs.push(PlannedLeg {
-            uav,
-            index,
-            from,
-            to,
-            edge,
-        });
+            });
+        }
     }
-    Ok(PlanHead {
-        edges,
+    Ok(Assigned {
         assignment,
         article_assignment,
         legs,
-        t_edges_ms,
         t_assign_ms,
+    })
+}
+
+/// Edge graph, assignment and legs of a mission (the first half of [`plan_mission`]).
+pub fn plan_head(m: &Mission, opts: &PlanOptions) -> Result<PlanHead, PlanError> {
+    let t0 = Instant::now();
+    let edges = mission_graph(m);
+    let t_edges_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let a = assign_mission(m, &CostTable::new(&edges), opts)?;
+    let legs = a
+        .legs
+        .iter()
+        .map(|&(uav, index, from, to)| {
+            let u = m.uavs.iter().find(|u| u.id == uav).expect("a mission UAV");
+            let edge = find_edge(&edges, from, to, &u.aircraft).expect("a feasible edge");
+            PlannedLeg {
+                uav,
+                index,
+                from,
+                to,
+                edge,
+            }
+        })
+        .collect();
+    Ok(PlanHead {
+        edges,
+        assignment: a.assignment,
+        article_assignment: a.article_assignment,
+        legs,
+        t_edges_ms,
+        t_assign_ms: a.t_assign_ms,
     })
 }
 
