@@ -29,6 +29,41 @@ pub fn worker_jobs(worker_id: &str) -> String {
     format!("uavmp/jobs/{worker_id}")
 }
 
+/// The stage services: `edge-cost` (stage 1) and `assigner` (stage 2). Each announces a
+/// liveliness token `uavmp/<kind>/<host id>/<id>` (so the coordinator knows which pairs
+/// share a host, hence shared memory) and takes one job per query on
+/// `uavmp/jobs/<kind>/<id>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    EdgeCost,
+    Assigner,
+}
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::EdgeCost => "edge-cost",
+            Stage::Assigner => "assigner",
+        }
+    }
+    /// Liveliness tokens of every process of this kind.
+    pub fn all(self) -> String {
+        format!("uavmp/{}/*/*", self.name())
+    }
+    pub fn token(self, host: &str, id: &str) -> String {
+        format!("uavmp/{}/{host}/{id}", self.name())
+    }
+    pub fn jobs(self, id: &str) -> String {
+        format!("uavmp/jobs/{}/{id}", self.name())
+    }
+    /// (host id, id) of a liveliness key of this kind.
+    pub fn of(self, key: &str) -> Option<(&str, &str)> {
+        let rest = key.strip_prefix("uavmp/")?.strip_prefix(self.name())?;
+        let (host, id) = rest.strip_prefix('/')?.split_once('/')?;
+        (valid_id(host) && valid_id(id)).then_some((host, id))
+    }
+}
+
 /// What a query on the front door asks for.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum FrontDoor<'a> {
@@ -81,5 +116,9 @@ mod tests {
         assert_eq!(front_door("uavmp/missions/a/b/status"), FrontDoor::Unknown);
         assert_eq!(worker_of(&worker("w1")), Some("w1"));
         assert_eq!(worker_of("uavmp/workers/**"), None);
+        let t = Stage::Assigner.token("h1", "a-2");
+        assert_eq!(Stage::Assigner.of(&t), Some(("h1", "a-2")));
+        assert_eq!(Stage::EdgeCost.of(&t), None);
+        assert_eq!(Stage::Assigner.of("uavmp/assigner/h1/a/b"), None);
     }
 }

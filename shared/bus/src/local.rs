@@ -47,7 +47,7 @@ fn service_name(worker: &str) -> Result<ServiceName, BusError> {
         .map_err(|e| BusError::Other(format!("iceoryx2 service name: {e:?}")))
 }
 
-fn iox(e: impl std::fmt::Debug) -> BusError {
+pub(crate) fn iox(e: impl std::fmt::Debug) -> BusError {
     BusError::Other(format!("iceoryx2: {e:?}"))
 }
 
@@ -67,7 +67,7 @@ pub fn clean_stale_resources() -> usize {
     n
 }
 
-fn node(name: &str) -> Result<Node<ipc::Service>, BusError> {
+pub(crate) fn node(name: &str) -> Result<Node<ipc::Service>, BusError> {
     set_log_level(LogLevel::Error);
     let name = NodeName::new(name).map_err(iox)?;
     NodeBuilder::new()

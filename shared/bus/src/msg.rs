@@ -1,6 +1,7 @@
 //! Every message of the planner processes, defined once. Internal messages (leg jobs and
 //! their replies) travel bincode-encoded (`codec`); front-door documents are JSON.
 
+use crate::graph::EdgeRow;
 use serde::{Deserialize, Serialize};
 use uavmp_pipeline::PlannedLeg;
 
@@ -102,6 +103,79 @@ pub enum LegReply {
     Rejected {
         reason: String,
     },
+}
+
+/// Stage 1 of a mission, for an `edge-cost` process.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraphJob {
+    pub mission_id: String,
+    /// 1 for the first try, +1 for each retry.
+    pub attempt: u32,
+    pub mission_json: String,
+    /// The assigner that will read the graph, when it shares the edge-cost's host: the rows
+    /// go to its iceoryx2 service. `None`: the rows come back inline in the reply.
+    pub shm_reader: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraphDone {
+    pub mission_id: String,
+    pub attempt: u32,
+    pub edges: u32,
+    pub feasible: u32,
+    pub t_edges_ms: f64,
+    /// The edge table, unless it went through shared memory.
+    pub inline: Option<Vec<EdgeRow>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum GraphReply {
+    Done(GraphDone),
+    Rejected { reason: String },
+}
+
+/// Stage 2 of a mission, for an `assigner` process.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssignJob {
+    pub mission_id: String,
+    /// The attempt of the [`GraphJob`] whose graph to read.
+    pub attempt: u32,
+    pub mission_json: String,
+    pub time_limit_s: f64,
+    pub seed: u64,
+    /// The edge table inline; `None`: read it from this assigner's iceoryx2 service.
+    pub inline: Option<Vec<EdgeRow>>,
+}
+
+/// One leg of an assignment.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WireLeg {
+    pub uav: u32,
+    /// Position of the leg in the UAV's route.
+    pub index: u32,
+    pub from: WireNode,
+    pub to: WireNode,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssignDone {
+    pub mission_id: String,
+    pub attempt: u32,
+    /// The assignment as `uavmp assign` prints it (JSON: its optional members do not suit
+    /// bincode's fixed layout).
+    pub assignment_json: String,
+    /// The article's own assignment under the same costs, for the article's mission (JSON).
+    pub article_json: Option<String>,
+    pub legs: Vec<WireLeg>,
+    pub t_assign_ms: f64,
+    /// `iceoryx2` or `zenoh`: how the graph arrived.
+    pub graph_via: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum AssignReply {
+    Done(AssignDone),
+    Rejected { reason: String },
 }
 
 /// Front door: the answer to a submission.

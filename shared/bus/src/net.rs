@@ -148,6 +148,59 @@ pub fn get_once(
     }
 }
 
+/// The loop of a stage process: declares its job queryable, then its liveliness token
+/// (once the coordinator sees the token a job can be taken), prints `ready`, and answers one
+/// query at a time with `handle(decoded job or the reason it is not one)`, encoded.
+pub fn serve_jobs<J: serde::de::DeserializeOwned, R: serde::Serialize>(
+    session: &zenoh::Session,
+    jobs_key: &str,
+    token_key: &str,
+    ready: &str,
+    mut handle: impl FnMut(Result<J, String>) -> R,
+) -> Result<(), BusError> {
+    let jobs = session
+        .declare_queryable(jobs_key)
+        .wait()
+        .map_err(BusError::zenoh)?;
+    let _token = session
+        .liveliness()
+        .declare_token(token_key)
+        .wait()
+        .map_err(BusError::zenoh)?;
+    println!("{ready}");
+    while let Ok(q) = jobs.recv() {
+        let job = crate::codec::decode::<J>(&bytes_of(q.payload())).map_err(|e| e.to_string());
+        let bytes = crate::codec::encode(&handle(job))?;
+        if let Err(e) = q.reply(q.key_expr().clone(), bytes).wait() {
+            eprintln!("{jobs_key}: cannot reply: {e}");
+        }
+    }
+    Ok(())
+}
+
+/// The keys of the liveliness tokens alive now under `key_expr`, sorted.
+pub fn alive(
+    session: &zenoh::Session,
+    key_expr: &str,
+    timeout: std::time::Duration,
+) -> Result<Vec<String>, BusError> {
+    let rx = session
+        .liveliness()
+        .get(key_expr)
+        .timeout(timeout)
+        .wait()
+        .map_err(BusError::zenoh)?;
+    let mut keys = Vec::new();
+    while let Ok(reply) = rx.recv() {
+        if let Ok(s) = reply.result() {
+            keys.push(s.key_expr().as_str().to_string());
+        }
+    }
+    keys.sort();
+    keys.dedup();
+    Ok(keys)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
