@@ -1,8 +1,10 @@
 //! The coordinator: the zenoh front door (submit, status, result, events), the mission state
 //! machine, dispatch of GPM legs to live workers with re-dispatch when a worker dies or times
 //! out, and crash-safe storage from which it resumes accepted missions after a restart.
-//! Stages 1 and 2 run here, in-process (docs/decisions/0011). Protocol: docs/protocol.md.
+//! Stages 1 and 2 run on the `edge-cost` and `assigner` processes (`stages`).
+//! Protocol: docs/protocol.md.
 
+mod stages;
 pub mod store;
 
 use serde_json::value::RawValue;
@@ -11,7 +13,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, mpsc};
 use std::time::{Duration, Instant};
-use store::{Store, StoredLeg, StoredPlan};
+use store::{Store, StoredPlan};
 use uavmp_bus::local::{self, TrajSubscriber};
 use uavmp_bus::{
     BusError, Event, LegJob, LegReply, StatusReply, SubmitReply, ZenohArgs, decode, encode,
@@ -19,7 +21,7 @@ use uavmp_bus::{
 };
 use uavmp_model::parse_mission;
 use uavmp_model::validate::MAX_FILE_BYTES as MAX_FILE_BYTES_FRONT_DOOR;
-use uavmp_pipeline::{MissionResult, PlanOptions, PlannedLeg, Timings, plan_head};
+use uavmp_pipeline::{MissionResult, PlanOptions, PlannedLeg, Timings};
 use zenoh::Wait;
 
 pub struct Options {
@@ -320,15 +322,15 @@ impl Coordinator {
             Ok(m) => m,
             Err(e) => return self.fail(id, e.to_string()),
         };
-        let head = match plan_head(&m, &self.opts.plan) {
+        let head = match self.stages_1_2(id, &text) {
             Ok(h) => h,
-            Err(e) => return self.fail(id, e.to_string()),
+            Err(e) => return self.fail(id, e),
         };
         let stored = StoredPlan {
             head: MissionResult {
                 mission: m.name.clone(),
-                assignment: head.assignment.clone(),
-                article_assignment: head.article_assignment.clone(),
+                assignment: head.assignment,
+                article_assignment: head.article_assignment,
                 legs: Vec::new(),
                 all_legs_converged: false,
                 timings_ms: Timings {
@@ -338,16 +340,7 @@ impl Coordinator {
                     total: head.t_edges_ms + head.t_assign_ms,
                 },
             },
-            legs: head
-                .legs
-                .iter()
-                .map(|l: &PlannedLeg| StoredLeg {
-                    uav: l.uav,
-                    index: l.index as u32,
-                    from: l.from.into(),
-                    to: l.to.into(),
-                })
-                .collect(),
+            legs: head.legs,
         };
         if let Err(e) = self.store.put_plan(id, &stored) {
             return self.fail(id, format!("cannot store the plan: {e}"));

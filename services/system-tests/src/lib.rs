@@ -26,9 +26,15 @@ static BUILD: Once = Once::new();
 pub fn bin(name: &str) -> PathBuf {
     let p = bin_dir().join(name);
     BUILD.call_once(|| {
-        let missing = ["coordinator", "gpm-worker", "uavmp"]
-            .iter()
-            .any(|b| !bin_dir().join(b).exists());
+        let missing = [
+            "coordinator",
+            "edge-cost",
+            "assigner",
+            "gpm-worker",
+            "uavmp",
+        ]
+        .iter()
+        .any(|b| !bin_dir().join(b).exists());
         if missing {
             let status = Command::new(env!("CARGO"))
                 .args([
@@ -36,6 +42,10 @@ pub fn bin(name: &str) -> PathBuf {
                     "--release",
                     "-p",
                     "uavmp-coordinator",
+                    "-p",
+                    "uavmp-edge-cost",
+                    "-p",
+                    "uavmp-assigner",
                     "-p",
                     "uavmp-gpm-worker",
                     "-p",
@@ -123,11 +133,16 @@ impl Drop for Proc {
     }
 }
 
-/// A coordinator and its workers on one loopback port.
+/// A coordinator, its stage processes (edge-cost, assigner) and its workers on one
+/// loopback port.
 pub struct Stack {
     pub dir: PathBuf,
     pub port: u16,
     pub coordinator: Option<Proc>,
+    /// The edge-cost and assigner processes, started with the first coordinator.
+    pub stages: Vec<Proc>,
+    /// Extra assigner arguments (`--host-id elsewhere`, say: the graph then goes by zenoh).
+    pub assigner_args: Vec<String>,
     pub workers: Vec<Proc>,
     /// Extra endpoints the coordinator listens on (a namespace's address, say).
     pub extra_listen: Vec<String>,
@@ -145,6 +160,8 @@ impl Stack {
             dir: scratch(name),
             port: free_port(),
             coordinator: None,
+            stages: Vec::new(),
+            assigner_args: Vec::new(),
             workers: Vec::new(),
             extra_listen: Vec::new(),
             coordinator_args: Vec::new(),
@@ -169,6 +186,24 @@ impl Stack {
             p.log_text()
         );
         self.coordinator = Some(p);
+        if self.stages.is_empty() {
+            for name in ["edge-cost", "assigner"] {
+                // Ids unique per stack: iceoryx2 services are host-wide.
+                let id = format!("{name}-{}", self.port);
+                let mut cmd = Command::new(bin(name));
+                cmd.args(["--id", &id, "--connect", &self.endpoint()]);
+                if name == "assigner" {
+                    cmd.args(&self.assigner_args);
+                }
+                let mut p = Proc::spawn(&mut cmd, self.dir.join(format!("{name}.log")));
+                assert!(
+                    p.wait_for(&format!("{name} {id} ready"), Duration::from_secs(60)),
+                    "{name} did not start:\n{}",
+                    p.log_text()
+                );
+                self.stages.push(p);
+            }
+        }
     }
 
     pub fn start_worker(&mut self, id: &str) {
@@ -225,7 +260,7 @@ impl Stack {
         if let Some(c) = &self.coordinator {
             s += &format!("--- {}\n{}", c.log.display(), c.log_text());
         }
-        for w in &self.workers {
+        for w in self.stages.iter().chain(&self.workers) {
             s += &format!("--- {}\n{}", w.log.display(), w.log_text());
         }
         s
@@ -239,7 +274,7 @@ impl Drop for Stack {
         if let Some(c) = self.coordinator.as_mut() {
             c.kill();
         }
-        for w in &mut self.workers {
+        for w in self.stages.iter_mut().chain(&mut self.workers) {
             w.kill();
         }
         if !std::thread::panicking() {

@@ -1,5 +1,6 @@
 //! A worker in its own network namespace, joined to the host by a veth pair and reachable
-//! only over zenoh TCP, takes legs. Needs root and `ip`; elsewhere the test prints why it
+//! only over zenoh TCP, takes legs; an assigner with another host id gets its graph over
+//! zenoh instead of shared memory. Needs root and `ip`; elsewhere the test prints why it
 //! is skipped and passes.
 
 use std::process::Command;
@@ -76,6 +77,8 @@ fn a_worker_in_another_network_namespace_takes_legs() {
     let mut st = Stack::new("netns");
     let remote_ep = format!("tcp/{host_ip}:{}", st.port);
     st.extra_listen.push(remote_ep.clone());
+    // An assigner that says it is on another host: the graph must then travel by zenoh.
+    st.assigner_args = vec!["--host-id".into(), "elsewhere".into()];
     st.start_coordinator();
     // The namespace has no route to 127.0.0.1 of the host: only the veth address works.
     let mut cmd = Command::new("ip");
@@ -102,4 +105,6 @@ fn a_worker_in_another_network_namespace_takes_legs() {
         wlog.contains("trajectory via zenoh") && !wlog.contains("via iceoryx2"),
         "{wlog}"
     );
+    let alog = st.stages[1].log_text();
+    assert!(alog.contains("graph via zenoh"), "{alog}");
 }

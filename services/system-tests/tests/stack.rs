@@ -61,6 +61,9 @@ fn a_mission_through_the_cli_matches_uavmp_plan() {
     // same host: the trajectories came back through iceoryx2 shared memory
     let wlogs = st.worker("a").log_text() + &st.worker("b").log_text();
     assert!(wlogs.contains("trajectory via iceoryx2"), "{wlogs}");
+    // ... and the graph went from the edge-cost process to the assigner the same way
+    let assigner = st.stages[1].log_text();
+    assert!(assigner.contains("graph via iceoryx2"), "{assigner}");
 }
 
 #[test]
@@ -118,9 +121,37 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
         let reply: uavmp_bus::LegReply = uavmp_bus::decode(&r).unwrap();
         assert!(matches!(reply, uavmp_bus::LegReply::Rejected { .. }));
     }
+    // ... and the stage processes' job queryables
+    let port = st.port;
+    for junk in [vec![0u8; 3], vec![0xff; 100], b"{\"mission\": 1}".to_vec()] {
+        for stage in [keys::Stage::EdgeCost, keys::Stage::Assigner] {
+            let key = stage.jobs(&format!("{}-{port}", stage.name()));
+            let r = uavmp_bus::net::get_once(&s, &key, junk.clone(), Duration::from_secs(10))
+                .unwrap()
+                .unwrap_or_else(|| panic!("{key} answers"))
+                .unwrap();
+            let rejected = match stage {
+                keys::Stage::EdgeCost => matches!(
+                    uavmp_bus::decode::<uavmp_bus::GraphReply>(&r).unwrap(),
+                    uavmp_bus::GraphReply::Rejected { .. }
+                ),
+                keys::Stage::Assigner => matches!(
+                    uavmp_bus::decode::<uavmp_bus::AssignReply>(&r).unwrap(),
+                    uavmp_bus::AssignReply::Rejected { .. }
+                ),
+            };
+            assert!(rejected, "{key} took garbage");
+        }
+    }
     let token = s
         .liveliness()
         .declare_token("uavmp/workers/bogus-not-a-worker")
+        .wait()
+        .unwrap();
+    // A stage token whose key names no process: the coordinator must skip it.
+    let _stage_token = s
+        .liveliness()
+        .declare_token("uavmp/assigner/only-a-host")
         .wait()
         .unwrap();
     std::thread::sleep(Duration::from_millis(300));
@@ -144,6 +175,14 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
     assert!(st.coordinator.as_mut().unwrap().alive());
     assert!(st.worker("w").alive());
     assert!(st.worker("w").log_text().contains("jobs rejected"));
+    for p in &mut st.stages {
+        assert!(p.alive());
+        assert!(
+            p.log_text().contains("rejected (3 so far)"),
+            "{}",
+            p.log_text()
+        );
+    }
 }
 
 #[test]

@@ -11,6 +11,7 @@ pub mod keys;
 pub mod local;
 pub mod msg;
 pub mod net;
+pub mod process;
 
 pub use codec::{CodecError, MAX_MESSAGE_BYTES, decode, encode};
 pub use msg::{

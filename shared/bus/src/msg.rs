@@ -172,6 +172,10 @@ pub struct AssignDone {
     pub graph_via: String,
 }
 
+/// How an assigner's rejection starts when the graph it was to read from shared memory is
+/// not there (another host, a lost sample): the coordinator then sends the graph inline.
+pub const GRAPH_NOT_IN_SHARED_MEMORY: &str = "graph not in shared memory";
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum AssignReply {
     Done(AssignDone),

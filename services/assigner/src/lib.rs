@@ -1,0 +1,191 @@
+//! The assigner process (stage 2): takes a mission and its edge table per job — the table
+//! read in place from its own iceoryx2 service where the edge-cost process wrote it, or
+//! inline from the zenoh job — solves the assignment and replies with it and the legs to
+//! fly. Any input it cannot use is answered with `Rejected`; none stops it.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::time::{Duration, Instant};
+use uavmp_bus::graph::{EdgeRow, GraphSubscriber, aircraft_types, cost_table};
+use uavmp_bus::keys::Stage;
+use uavmp_bus::local::{self, mission_hash};
+use uavmp_bus::{AssignDone, AssignJob, AssignReply, BusError, WireLeg, ZenohArgs, keys, net};
+use uavmp_model::{Mission, parse_mission};
+use uavmp_pipeline::{PlanOptions, assign_mission};
+
+/// The start of the rejection a coordinator answers by sending the graph inline.
+pub use uavmp_bus::msg::GRAPH_NOT_IN_SHARED_MEMORY;
+
+/// How long a job waits for its graph sample to show up in shared memory.
+const SHM_PATIENCE: Duration = Duration::from_secs(2);
+/// Longest time limit a job may ask for.
+const MAX_TIME_LIMIT_S: f64 = 600.0;
+
+fn solve(m: &Mission, job: &AssignJob, rows: &[EdgeRow]) -> Result<AssignDone, String> {
+    let types = aircraft_types(m);
+    let costs = cost_table(&types, rows)?;
+    let opts = PlanOptions {
+        seed: job.seed,
+        assign_time_limit_s: job.time_limit_s,
+        ..PlanOptions::default()
+    };
+    let a = catch_unwind(AssertUnwindSafe(|| assign_mission(m, &costs, &opts)))
+        .map_err(|_| format!("the assignment panicked on mission {}", job.mission_id))?
+        .map_err(|e| e.to_string())?;
+    Ok(AssignDone {
+        mission_id: job.mission_id.clone(),
+        attempt: job.attempt,
+        assignment_json: serde_json::to_string(&a.assignment).map_err(|e| e.to_string())?,
+        article_json: a
+            .article_assignment
+            .as_ref()
+            .map(serde_json::to_string)
+            .transpose()
+            .map_err(|e| e.to_string())?,
+        legs: a
+            .legs
+            .iter()
+            .map(|&(uav, index, from, to)| WireLeg {
+                uav,
+                index: index as u32,
+                from: from.into(),
+                to: to.into(),
+            })
+            .collect(),
+        t_assign_ms: a.t_assign_ms,
+        graph_via: String::new(),
+    })
+}
+
+/// Solves one job; the graph from the job or from `shm`.
+pub fn assign_job(job: &AssignJob, shm: Option<&GraphSubscriber>) -> Result<AssignDone, String> {
+    if !(job.time_limit_s.is_finite()
+        && job.time_limit_s > 0.0
+        && job.time_limit_s <= MAX_TIME_LIMIT_S)
+    {
+        return Err(format!(
+            "time_limit_s {} is outside (0, {MAX_TIME_LIMIT_S}]",
+            job.time_limit_s
+        ));
+    }
+    let m = parse_mission("job mission", &job.mission_json).map_err(|e| e.to_string())?;
+    if let Some(rows) = &job.inline {
+        let mut d = solve(&m, job, rows)?;
+        d.graph_via = "zenoh".into();
+        return Ok(d);
+    }
+    let Some(sub) = shm else {
+        return Err(format!(
+            "{GRAPH_NOT_IN_SHARED_MEMORY}: this assigner has no iceoryx2 service"
+        ));
+    };
+    let t0 = Instant::now();
+    let hash = mission_hash(&job.mission_id);
+    loop {
+        // The rows are read where the edge-cost process wrote them.
+        match sub
+            .with_graph(hash, job.attempt, |rows| solve(&m, job, rows))
+            .map_err(|e| e.to_string())?
+        {
+            Some(d) => {
+                let mut d = d?;
+                d.graph_via = "iceoryx2".into();
+                return Ok(d);
+            }
+            None if t0.elapsed() < SHM_PATIENCE => std::thread::sleep(Duration::from_millis(5)),
+            None => {
+                return Err(format!(
+                    "{GRAPH_NOT_IN_SHARED_MEMORY}: no graph of mission {} attempt {}",
+                    job.mission_id, job.attempt
+                ));
+            }
+        }
+    }
+}
+
+/// Runs the process until it is stopped.
+pub fn run(id: &str, zenoh: &ZenohArgs, host: &str) -> Result<(), BusError> {
+    if !keys::valid_id(id) || !keys::valid_id(host) {
+        return Err(BusError::Other(format!(
+            "id {id:?} and host id {host:?} must be 1-64 characters of A-Z a-z 0-9 _ . -"
+        )));
+    }
+    let cleaned = local::clean_stale_resources();
+    if cleaned > 0 {
+        println!("assigner {id}: removed the iceoryx2 resources of {cleaned} dead processes");
+    }
+    // Subscribed before the liveliness token is declared, so no graph for us is missed.
+    let shm = GraphSubscriber::create(id)
+        .inspect_err(|e| eprintln!("assigner {id}: no iceoryx2 ({e}); graphs come by zenoh"))
+        .ok();
+    let session = net::open_session(zenoh, Duration::from_secs(30))?;
+    let (mut done, mut rejected) = (0u64, 0u64);
+    net::serve_jobs(
+        &session,
+        &Stage::Assigner.jobs(id),
+        &Stage::Assigner.token(host, id),
+        &format!("assigner {id} ready"),
+        |job: Result<AssignJob, String>| {
+            let r = job
+                .map_err(|e| format!("not an assignment job: {e}"))
+                .and_then(|job| assign_job(&job, shm.as_ref()));
+            match r {
+                Ok(d) => {
+                    done += 1;
+                    println!(
+                        "assigner {id}: mission {} attempt {}: {} legs in {:.0} ms, graph via {} ({done} done)",
+                        d.mission_id,
+                        d.attempt,
+                        d.legs.len(),
+                        d.t_assign_ms,
+                        d.graph_via
+                    );
+                    AssignReply::Done(d)
+                }
+                Err(reason) => {
+                    rejected += 1;
+                    eprintln!("assigner {id}: rejected ({rejected} so far): {reason}");
+                    AssignReply::Rejected { reason }
+                }
+            }
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use uavmp_bus::graph::edge_rows;
+    use uavmp_model::PAPER_MISSION_JSON;
+
+    fn job(rows: Option<Vec<EdgeRow>>) -> AssignJob {
+        AssignJob {
+            mission_id: "m".into(),
+            attempt: 1,
+            mission_json: PAPER_MISSION_JSON.into(),
+            time_limit_s: 1.0,
+            seed: 1,
+            inline: rows,
+        }
+    }
+
+    #[test]
+    fn inline_graph_gives_the_in_process_assignment_and_bad_jobs_are_named() {
+        let m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
+        let rows = edge_rows(&m, &uavmp_paths::mission_graph(&m));
+        let d = assign_job(&job(Some(rows.clone())), None).unwrap();
+        let head = uavmp_pipeline::plan_head(&m, &PlanOptions::default()).unwrap();
+        assert_eq!(
+            d.assignment_json,
+            serde_json::to_string(&head.assignment).unwrap()
+        );
+        assert_eq!(d.legs.len(), head.legs.len());
+        let mut j = job(Some(rows));
+        j.time_limit_s = f64::NAN;
+        assert!(assign_job(&j, None).unwrap_err().contains("time_limit_s"));
+        let e = assign_job(&job(None), None).unwrap_err();
+        assert!(e.starts_with(GRAPH_NOT_IN_SHARED_MEMORY), "{e}");
+        let mut j = job(Some(vec![EdgeRow::default(); 2]));
+        j.inline.as_mut().unwrap()[1].from_kind = 5;
+        assert!(assign_job(&j, None).unwrap_err().contains("edge row 1"));
+    }
+}

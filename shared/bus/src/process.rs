@@ -1,0 +1,72 @@
+//! What every stage process (`edge-cost`, `assigner`, `gpm-worker`) takes on its command
+//! line — its id, the zenoh options as the zenoh tools name them, this host's id, its thread
+//! count — and how they turn into a session's options.
+
+use crate::net::ZenohArgs;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProcessArgs {
+    /// Process id, unique in the stack (1-64 of A-Z a-z 0-9 _ . -); default: host name + pid.
+    #[arg(long)]
+    pub id: Option<String>,
+    /// A zenoh JSON5 config file.
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Endpoints to connect to (default without a config file: tcp/127.0.0.1:7447).
+    #[arg(short = 'e', long)]
+    pub connect: Vec<String>,
+    /// This host's id (default: /etc/machine-id); processes with the same id exchange bulk
+    /// data through iceoryx2 shared memory.
+    #[arg(long)]
+    pub host_id: Option<String>,
+    /// Threads of the process's compute pool.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+impl ProcessArgs {
+    /// The id: `--id`, else `<host name>-<pid>` (or `<fallback>-<pid>`).
+    pub fn id(&self, fallback: &str) -> String {
+        self.id.clone().unwrap_or_else(|| {
+            let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default();
+            let host: String = host
+                .trim()
+                .chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+                .take(40)
+                .collect();
+            format!(
+                "{}-{}",
+                if host.is_empty() { fallback } else { &host },
+                std::process::id()
+            )
+        })
+    }
+
+    /// Client mode on tcp/127.0.0.1:7447 unless a config file or `--connect` says otherwise.
+    pub fn zenoh(&self) -> ZenohArgs {
+        let connect = if self.connect.is_empty() && self.zenoh_config.is_none() {
+            vec!["tcp/127.0.0.1:7447".to_string()]
+        } else {
+            self.connect.clone()
+        };
+        ZenohArgs {
+            config: self.zenoh_config.clone(),
+            connect,
+            listen: Vec::new(),
+            mode: self.zenoh_config.is_none().then(|| "client".to_string()),
+        }
+    }
+
+    pub fn host_id(&self) -> String {
+        self.host_id.clone().unwrap_or_else(crate::local::host_id)
+    }
+
+    /// Sizes rayon's global pool.
+    pub fn init_threads(&self) {
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads.max(1))
+            .build_global();
+    }
+}
