@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Stops the stack that orchestration/up.sh started: workers first, then the coordinator
+# Stops the stack that orchestration/up.sh started: workers and stage processes first, then
+# the coordinator
 # (SIGTERM, SIGKILL after 5 s), by the pids in its run folder. Missions stay in the store.
 #   orchestration/down.sh [--run-dir DIR]
 set -euo pipefail
@@ -23,6 +24,8 @@ stop() { # pidfile
   rm -f "$f"
 }
 shopt -s nullglob
-for f in "$run_dir"/pids/worker-*.pid; do stop "$f"; done
+for f in "$run_dir"/pids/worker-*.pid "$run_dir"/pids/edge-cost.pid "$run_dir"/pids/assigner.pid; do
+  stop "$f"
+done
 [ -e "$run_dir/pids/coordinator.pid" ] && stop "$run_dir/pids/coordinator.pid"
 echo "stack stopped"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Starts the uavmp stack on this host: the coordinator (front door on tcp/127.0.0.1:7447)
-# and N gpm-workers. Logs and pid files go to one folder; prints readiness.
+# Starts the uavmp stack on this host: the coordinator (front door on tcp/127.0.0.1:7447),
+# one edge-cost and one assigner process (stages 1 and 2) and N gpm-workers. Logs and pid files go to one folder; prints readiness.
 #   orchestration/up.sh [--workers N] [--run-dir DIR] [--build]
 # Stop it with orchestration/down.sh [--run-dir DIR].
 set -euo pipefail
@@ -20,8 +20,13 @@ while [ $# -gt 0 ]; do
 done
 case "$workers" in ''|*[!0-9]*) echo "up.sh: --workers needs a number" >&2; exit 2 ;; esac
 bin="${UAVMP_BIN_DIR:-$root/target/release}"
-if [ "$build" = 1 ] || [ ! -x "$bin/coordinator" ] || [ ! -x "$bin/gpm-worker" ]; then
-  (cd "$root" && cargo build --release -p uavmp-coordinator -p uavmp-gpm-worker -p uavmp-cli)
+need_build=$build
+for b in coordinator edge-cost assigner gpm-worker uavmp; do
+  [ -x "$bin/$b" ] || need_build=1
+done
+if [ "$need_build" = 1 ]; then
+  (cd "$root" && cargo build --release -p uavmp-coordinator -p uavmp-edge-cost \
+    -p uavmp-assigner -p uavmp-gpm-worker -p uavmp-cli)
 fi
 mkdir -p "$run_dir/logs" "$run_dir/pids"
 for f in "$run_dir"/pids/*.pid; do
@@ -50,6 +55,21 @@ if ! wait_for "$log" "coordinator ready" 60; then
   echo "up.sh: the coordinator did not start; see $log" >&2; tail -5 "$log" >&2; exit 1
 fi
 echo "coordinator ready (pid $(cat "$run_dir/pids/coordinator.pid")), front door tcp/127.0.0.1:7447"
+for stage in edge-cost assigner; do
+  id="local-$stage"
+  slog="$run_dir/logs/$stage.log"
+  : > "$slog"
+  # Stage 1 uses every core of this host; the assigner's heuristic is single-threaded.
+  threads=1
+  [ "$stage" = edge-cost ] && threads="$(nproc 2>/dev/null || echo 2)"
+  nohup "$bin/$stage" --zenoh-config "$here/zenoh/local-client.json5" --id "$id" \
+    --threads "$threads" >> "$slog" 2>&1 &
+  echo $! > "$run_dir/pids/$stage.pid"
+  if ! wait_for "$slog" "$stage $id ready" 60; then
+    echo "up.sh: $stage did not start; see $slog" >&2; tail -5 "$slog" >&2; exit 1
+  fi
+  echo "$stage ready (pid $(cat "$run_dir/pids/$stage.pid"))"
+done
 for k in $(seq 1 "$workers"); do
   id="local-$k"
   nohup "$bin/gpm-worker" --zenoh-config "$here/zenoh/local-client.json5" --id "$id" \
@@ -63,4 +83,4 @@ for k in $(seq 1 "$workers"); do
     echo "up.sh: worker local-$k did not join; see $run_dir/logs/worker-local-$k.log" >&2; exit 1
   fi
 done
-echo "stack ready: $workers workers; logs in $run_dir/logs; try: uavmp submit missions/paper-3uav-5tgt.json --wait"
+echo "stack ready: edge-cost, assigner, $workers workers; logs in $run_dir/logs; try: uavmp submit missions/paper-3uav-5tgt.json --wait"

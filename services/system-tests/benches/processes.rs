@@ -1,11 +1,12 @@
 //! Benchmark of the planner processes (`cargo bench -p uavmp-system-tests`): end-to-end
 //! wall time of the article's mission through the zenoh front door with 1 and 2 workers,
-//! legs per second, and the latency of a 1 MB graph-sized payload through zenoh on
-//! loopback. Prints a table for docs/benchmarks.md; asserts nothing about speed.
+//! legs per second, and the latency of a 1 MB graph through the stack's two carriers
+//! (iceoryx2 on one host, zenoh TCP loopback across hosts). Prints a table for docs/benchmarks.md; asserts nothing about speed.
 //! `UAVMP_BENCH_QUICK=1` uses the 2-UAV test mission instead of the article's.
 
 use std::time::{Duration, Instant};
-use uavmp_bus::net;
+use uavmp_bus::graph::{EdgeRow, GraphHeader, GraphPublisher, GraphSubscriber};
+use uavmp_bus::{AssignJob, decode, encode, net};
 use uavmp_system_tests::*;
 use zenoh::Wait;
 
@@ -34,17 +35,41 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// One-way latency of `bytes` from a publisher session to a subscriber session.
-fn zenoh_latency(bytes: usize, rounds: usize) -> f64 {
+/// A graph of about 1 MB: 26,214 edge rows of 40 bytes.
+fn big_graph() -> Vec<EdgeRow> {
+    (0..(1usize << 20) / std::mem::size_of::<EdgeRow>())
+        .map(|k| EdgeRow {
+            from_kind: 1,
+            from_id: k as u32,
+            to_kind: 1,
+            to_id: k as u32 + 1,
+            aircraft: 0,
+            feasible: 1,
+            cost_s: 100.0 + k as f64,
+            length_m: 25_000.0 + k as f64,
+        })
+        .collect()
+}
+
+/// One-way latency of the graph as the stack sends it across hosts: bincode-encoded in an
+/// assignment job, put by one zenoh session, received and decoded by another (TCP loopback).
+fn zenoh_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
     let (a, b) = net::loopback_pair(Duration::from_secs(5)).unwrap();
     let sub = b.declare_subscriber("uavmp/bench/graph").wait().unwrap();
     let publ = a.declare_publisher("uavmp/bench/graph").wait().unwrap();
-    let payload = vec![7u8; bytes];
+    let job = AssignJob {
+        mission_id: "bench".into(),
+        attempt: 1,
+        mission_json: String::new(),
+        time_limit_s: 1.0,
+        seed: 1,
+        inline: Some(rows.to_vec()),
+    };
     let mut samples = Vec::new();
     // warm-up until the subscription is known, then measured rounds
     let mut warm = 0;
     while warm < 5 {
-        publ.put(payload.clone()).wait().unwrap();
+        publ.put(encode(&job).unwrap()).wait().unwrap();
         if sub
             .recv_timeout(Duration::from_millis(500))
             .unwrap()
@@ -55,57 +80,45 @@ fn zenoh_latency(bytes: usize, rounds: usize) -> f64 {
     }
     for _ in 0..rounds {
         let t0 = Instant::now();
-        publ.put(payload.clone()).wait().unwrap();
+        publ.put(encode(&job).unwrap()).wait().unwrap();
         let s = sub
             .recv_timeout(Duration::from_secs(10))
             .unwrap()
             .expect("a sample");
-        assert_eq!(s.payload().len(), bytes);
+        let got: AssignJob = decode(&s.payload().to_bytes()).unwrap();
+        assert_eq!(got.inline.map(|r| r.len()), Some(rows.len()));
         samples.push(t0.elapsed().as_secs_f64() * 1e3);
     }
     median(samples)
 }
 
-/// One-way latency of `bytes` through an iceoryx2 slice sample: loan, write in place, send,
-/// receive and read in place (publisher and subscriber in this process, separate nodes).
-fn iceoryx2_latency(bytes: usize, rounds: usize) -> f64 {
-    use iceoryx2::prelude::*;
-    set_log_level(LogLevel::Error);
-    let name = ServiceName::new(&format!("uavmp/bench/graph-{}", std::process::id())).unwrap();
-    let pn = NodeBuilder::new().create::<ipc::Service>().unwrap();
-    let sn = NodeBuilder::new().create::<ipc::Service>().unwrap();
-    let ps = pn
-        .service_builder(&name)
-        .publish_subscribe::<[u8]>()
-        .open_or_create()
-        .unwrap();
-    let ss = sn
-        .service_builder(&name)
-        .publish_subscribe::<[u8]>()
-        .open_or_create()
-        .unwrap();
-    let publ = ps
-        .publisher_builder()
-        .initial_max_slice_len(bytes)
-        .create()
-        .unwrap();
-    let sub = ss.subscriber_builder().create().unwrap();
-    let payload = vec![7u8; bytes];
+/// One-way latency of the graph through the stack's same-host carrier: the edge-cost side
+/// loans a slice on the assigner's iceoryx2 service and writes the rows in place, the
+/// assigner side reads them in place (both ends in this process, separate nodes).
+fn iceoryx2_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
+    let name = format!("bench-{}", std::process::id());
+    let sub = GraphSubscriber::create(&name).unwrap();
+    let mut publ = GraphPublisher::create(&format!("{name}-ec")).unwrap();
     let mut samples = Vec::new();
     for round in 0..rounds + 5 {
         let t0 = Instant::now();
-        let s = publ.loan_slice_uninit(bytes).unwrap();
-        let s = s.write_from_slice(&payload);
-        s.send().unwrap();
+        let header = GraphHeader {
+            mission_hash: 1,
+            attempt: round as u32,
+            edges: 0,
+        };
+        publ.send(&name, header, rows).unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
-        let got = loop {
-            if let Some(x) = sub.receive().unwrap() {
-                break x;
+        let sum = loop {
+            if let Some(s) = sub
+                .with_graph(1, round as u32, |r| r.iter().map(|e| e.cost_s).sum::<f64>())
+                .unwrap()
+            {
+                break s;
             }
             assert!(Instant::now() < deadline, "no iceoryx2 sample");
         };
-        let p: &[u8] = got.payload();
-        assert!(p.len() == bytes && p[bytes - 1] == 7);
+        assert!(sum > 0.0);
         if round >= 5 {
             samples.push(t0.elapsed().as_secs_f64() * 1e3);
         }
@@ -130,10 +143,15 @@ fn main() {
             legs as f64 / wall
         );
     }
-    let ms = zenoh_latency(1 << 20, 50);
-    println!("\n1 MB payload, zenoh TCP loopback (client → peer), median of 50: {ms:.2} ms");
-    let ms = iceoryx2_latency(1 << 20, 50);
+    let rows = big_graph();
+    let mb = std::mem::size_of_val(rows.as_slice()) as f64 / (1 << 20) as f64;
+    let ms = zenoh_latency(&rows, 50);
     println!(
-        "1 MB payload, iceoryx2 slice sample (loan, write in place, send, read in place), median of 50: {ms:.3} ms"
+        "\n{mb:.2} MB graph ({} edge rows), zenoh TCP loopback (encode, put, receive, decode), median of 50: {ms:.2} ms",
+        rows.len()
+    );
+    let ms = iceoryx2_latency(&rows, 50);
+    println!(
+        "{mb:.2} MB graph, iceoryx2 (loan on the assigner's service, write in place, send, read in place), median of 50: {ms:.3} ms"
     );
 }
