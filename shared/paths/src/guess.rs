@@ -80,26 +80,8 @@ fn trim_alpha(ac: &Aircraft, v: f64, h: f64, gamma: f64) -> f64 {
     ((cl - ac.cl0) / ac.cl_alpha).clamp(ac.alpha_min_rad, ac.alpha_max_rad)
 }
 
-/// Speed of a guess at distance `s` along a path of length `len`: the fastest profile that
-/// leaves at `v0`, arrives at `v1` and never exceeds V_max with at most `GUESS_ACCEL`
-/// acceleration or deceleration.
-fn guess_speed(ac: &Aircraft, v0: f64, v1: f64, s: f64, len: f64) -> f64 {
-    let a = GUESS_ACCEL_MPS2;
-    let s = s.clamp(0.0, len);
-    (v0 * v0 + 2.0 * a * s)
-        .sqrt()
-        .min((v1 * v1 + 2.0 * a * (len - s)).sqrt())
-        .min(ac.speed_max_mps.max(v0).max(v1))
-}
-
-/// Acceleration and deceleration (m/s²) of the guesses' speed profile. The optimal legs ride
-/// V_max between their end speeds (docs/benchmarks.md); with a speed linear between the end
-/// speeds every guess was 13–21 % too slow, and GPM spent its first QPs and a larger mesh on
-/// it. Measured on the article's legs (CI, median per leg): a = 0 (no profile) 2.5 s,
-/// a = 2: 1.2–1.7 s, a = 3: 1.0 s, a = 5: 1.3 s.
-pub const GUESS_ACCEL_MPS2: f64 = 3.0;
-
-/// Samples a 3D path into a timed guess: speed by [`guess_speed`], time from ds/V, course unwrapped along the path, α at trim, μ = 0.
+/// Samples a 3D path into a timed guess: speed linear in distance from the start speed to
+/// the end speed, time from ds/V, course unwrapped along the path, α at trim, μ = 0.
 fn from_path(
     kind: GuessKind,
     path: &Path3,
@@ -121,13 +103,13 @@ fn from_path(
             let d = ((q.p[0] - p[0]).powi(2) + (q.p[1] - p[1]).powi(2) + (q.p[2] - p[2]).powi(2))
                 .sqrt();
             s3 += d;
-            let v = guess_speed(ac, from.v, to.v, s3, len3);
+            let v = from.v + (to.v - from.v) * (s3 / len3).min(1.0);
             t += d / (0.5 * (v + v_prev));
         }
         // Unwrap: the course moves continuously along the path.
         let course = course_prev + crate::geom::wrap_pi(q.course - course_prev);
         course_prev = course;
-        let v = guess_speed(ac, from.v, to.v, s3, len3);
+        let v = from.v + (to.v - from.v) * (s3 / len3).min(1.0);
         t_s.push(t);
         states.push([
             q.p[0],
@@ -164,25 +146,20 @@ fn discs_at(obstacles: &[Obstacle], h: f64) -> Vec<Disc> {
 }
 
 /// SI: the straight line between the boundary states, course turning linearly (the
-/// shorter way), altitude linear, speed by [`guess_speed`].
+/// shorter way), speed and altitude linear.
 pub fn straight(from: &StateRad, to: &StateRad, ac: &Aircraft) -> TimedGuess {
     let d = ((to.x - from.x).powi(2) + (to.y - from.y).powi(2) + (to.h - from.h).powi(2)).sqrt();
     let end_course = from.course + crate::geom::wrap_pi(to.course - from.course);
+    let v_mean = 0.5 * (from.v + to.v);
+    let tf = d / v_mean;
     let gamma = (to.h - from.h).atan2((to.x - from.x).hypot(to.y - from.y));
     let mut t_s = Vec::with_capacity(SAMPLES);
     let mut states = Vec::with_capacity(SAMPLES);
-    let mut t = 0.0;
-    let mut v_prev = from.v;
     for k in 0..SAMPLES {
         let f = k as f64 / (SAMPLES - 1) as f64;
         let lerp = |a: f64, b: f64| a + f * (b - a);
-        let h = lerp(from.h, to.h);
-        let v = guess_speed(ac, from.v, to.v, f * d, d);
-        if k > 0 {
-            t += d / (SAMPLES - 1) as f64 / (0.5 * (v + v_prev));
-        }
-        v_prev = v;
-        t_s.push(t);
+        let (h, v) = (lerp(from.h, to.h), lerp(from.v, to.v));
+        t_s.push(f * tf);
         states.push([
             lerp(from.x, to.x),
             lerp(from.y, to.y),
