@@ -4,7 +4,8 @@
 //! which each guess reaches the best optimum found (the article's Figure 12) and the ratio
 //! of each guess's path length to the optimised trajectory's (Figure 11).
 //! `GUESS_BENCH_PER_CLASS` (default 5) sets the random legs per class, `GUESS_BENCH_ONLY`
-//! = "paper" or "random" one part.
+//! = "paper" or "random" one part, `GUESS_BENCH_KINDS` = "ci,cr" (say) the guesses,
+//! `GUESS_BENCH_MARGIN` the mesh's duration margin (`LegOptions::duration_margin`).
 
 use std::collections::BTreeMap;
 use uavmp_gpm::LegOptions;
@@ -41,7 +42,17 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(5);
-    let opts = LegOptions::default();
+    let mut opts = LegOptions::default();
+    if let Some(m) = std::env::var("GUESS_BENCH_MARGIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        opts.duration_margin = m;
+    }
+    let kinds: Vec<GuessKind> = match std::env::var("GUESS_BENCH_KINDS") {
+        Ok(list) => list.split(',').filter_map(GuessKind::parse).collect(),
+        Err(_) => GuessKind::ALL.to_vec(),
+    };
     let mut rows: Vec<(usize, Row)> = Vec::new();
     let mut leg_id = 0;
     if only.is_empty() || only == "paper" {
@@ -59,7 +70,7 @@ fn main() {
                 .find(|e| e.spec.from == from && e.spec.to == to)
                 .unwrap();
             let ac = m.aircraft_type(&e.spec.aircraft);
-            for kind in GuessKind::ALL {
+            for &kind in &kinds {
                 let run = solve_leg_from(
                     kind,
                     &e.spec.from_state,
@@ -105,7 +116,7 @@ fn main() {
         println!("\nrandom legs, {per_class} per class (seed 1):");
         for class in LegClass::ALL {
             for leg in random_legs(class, per_class, 1, &ac) {
-                for kind in GuessKind::ALL {
+                for &kind in &kinds {
                     let run = solve_leg_from(
                         kind,
                         &leg.from,
@@ -150,8 +161,8 @@ fn main() {
         "\nper class and guess: converged, reached best (t_f within 0.1 s of the best found), median solve ms, median QPs, median end error m, median guess/flown length"
     );
     println!(
-        "{:<6} {:>5} {:>11} {:>11} {:>9} {:>6} {:>9} {:>7}",
-        "class", "guess", "converged", "best", "solve ms", "QPs", "end err", "ratio"
+        "{:<6} {:>5} {:>11} {:>11} {:>9} {:>6} {:>9} {:>7} {:>9}",
+        "class", "guess", "converged", "best", "solve ms", "QPs", "end err", "ratio", "max err"
     );
     let classes: Vec<String> = {
         let mut c: Vec<String> = rows.iter().map(|(_, r)| r.class.clone()).collect();
@@ -159,7 +170,7 @@ fn main() {
         c
     };
     for class in &classes {
-        for kind in GuessKind::ALL {
+        for &kind in &kinds {
             let sel: Vec<&(usize, Row)> = rows
                 .iter()
                 .filter(|(_, r)| &r.class == class && r.kind == kind)
@@ -171,7 +182,7 @@ fn main() {
                 .filter(|(id, r)| r.converged && best.get(id).is_some_and(|b| r.t_f <= b + 0.1))
                 .count();
             println!(
-                "{:<6} {:>5} {:>5}/{:<5} {:>5}/{:<5} {:>9.0} {:>6.0} {:>9.2} {:>7.3}",
+                "{:<6} {:>5} {:>5}/{:<5} {:>5}/{:<5} {:>9.0} {:>6.0} {:>9.2} {:>7.3} {:>9.2}",
                 class,
                 kind.name(),
                 conv,
@@ -187,6 +198,10 @@ fn main() {
                         .collect()
                 ),
                 median(sel.iter().map(|(_, r)| r.ratio).collect()),
+                sel.iter()
+                    .filter(|(_, r)| r.converged)
+                    .map(|(_, r)| r.err_m)
+                    .fold(f64::NAN, f64::max),
             );
         }
     }
