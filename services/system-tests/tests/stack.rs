@@ -334,3 +334,42 @@ fn a_stuck_worker_times_out_and_a_lying_worker_is_quarantined() {
     );
     assert!(stats["rejected_internal"].as_u64().unwrap() >= 1, "{stats}");
 }
+
+#[test]
+fn a_mission_waits_for_a_missing_assigner_and_a_new_one_finishes_it() {
+    let mut st = Stack::new("stage-restart");
+    st.start_coordinator();
+    st.start_worker("w");
+    // SIGKILL the assigner: its token goes, its iceoryx2 service is left behind.
+    st.stages[1].kill();
+    let s = st.client();
+    let v = submit(&s, &std::fs::read(tiny()).unwrap());
+    let id = v["mission_id"].as_str().expect("accepted").to_string();
+    std::thread::sleep(Duration::from_secs(2));
+    let stt = ask(&s, &keys::status(&id), Vec::new(), Duration::from_secs(10));
+    assert_eq!(stt["state"], "planning", "{stt}");
+    let c = st.coordinator.as_mut().unwrap();
+    assert!(
+        c.wait_for("waits for an assigner process", Duration::from_secs(30)),
+        "{}",
+        c.log_text()
+    );
+    let id2 = format!("assigner2-{}", st.port);
+    let mut cmd = std::process::Command::new(bin("assigner"));
+    cmd.args(["--id", &id2, "--connect", &st.endpoint()]);
+    let mut p = Proc::spawn(&mut cmd, st.dir.join("assigner2.log"));
+    assert!(
+        p.wait_for("ready", Duration::from_secs(60)),
+        "{}",
+        p.log_text()
+    );
+    let stt = wait_done(&s, &id, Duration::from_secs(300));
+    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
+    assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
+    assert!(
+        p.log_text().contains("graph via iceoryx2"),
+        "{}",
+        p.log_text()
+    );
+    st.stages.push(p);
+}
