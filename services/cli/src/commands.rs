@@ -190,16 +190,20 @@ pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Resul
             .min_obstacle_clearance_m
             .map_or("-".to_string(), |c| format!("{c:.0}"));
         println!(
-            "  {:>4} {:<20} {:>14} {:>9.2} {:>10.2} {:>5} {:>9.0} {:>10.2} {:>10}",
+            "  {:>4} {:<20} {:>14} {:>9.2} {:>9.2} {:>6.3} {:>5} {:>9.0} {:>9.2} {:>8} {:>7.0} {:>6.1} {:>6.2}",
             l.uav,
             format!("{} → {}", l.from, l.to),
             t.status,
             t.t_f_s,
             l.estimate_s,
+            l.estimate_s / t.t_f_s,
             t.iterations,
             t.solve_ms,
             t.verification.final_position_error_m,
-            clear
+            clear,
+            t.flight.dive_below_start_m,
+            t.flight.max_speed_mps,
+            t.flight.full_throttle_share
         );
     }
     println!(

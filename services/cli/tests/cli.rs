@@ -231,6 +231,13 @@ fn the_article_mission_is_planned_end_to_end() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("the article's Table 4"), "{stdout}");
+    // Every leg row of the table has a value under each of its 13 column headings.
+    let rows: Vec<&str> = stdout.lines().filter(|l| l.contains("converged")).collect();
+    assert_eq!(rows.len(), 8, "{stdout}");
+    for row in rows {
+        // "→" splits the leg name into three words: 13 columns, 15 fields.
+        assert_eq!(row.split_whitespace().count(), 15, "{row}");
+    }
     let r: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
     let ours = r["assignment"]["objective"].as_f64().unwrap();
