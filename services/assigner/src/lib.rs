@@ -7,16 +7,16 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::{Duration, Instant};
 use uavmp_bus::graph::{EdgeRow, GraphSubscriber, aircraft_types, cost_table};
 use uavmp_bus::keys::Stage;
-use uavmp_bus::local::{self, mission_hash};
-use uavmp_bus::{AssignDone, AssignJob, AssignReply, BusError, WireLeg, ZenohArgs, keys, net};
+use uavmp_bus::local::mission_hash;
+use uavmp_bus::{AssignDone, AssignJob, AssignReply, BusError, WireLeg, ZenohArgs, net};
 use uavmp_model::{Mission, parse_mission};
 use uavmp_pipeline::{PlanOptions, assign_mission};
 
-/// The start of the rejection a coordinator answers by sending the graph inline.
-pub use uavmp_bus::msg::GRAPH_NOT_IN_SHARED_MEMORY;
+use uavmp_bus::msg::GRAPH_NOT_IN_SHARED_MEMORY;
 
-/// How long a job waits for its graph sample to show up in shared memory.
-const SHM_PATIENCE: Duration = Duration::from_secs(2);
+/// How long a job waits for its graph sample in shared memory (the edge-cost process sends
+/// it before it answers the coordinator, so it is normally there already).
+const SHM_PATIENCE: Duration = Duration::from_millis(200);
 /// Longest time limit a job may ask for.
 const MAX_TIME_LIMIT_S: f64 = 600.0;
 
@@ -81,10 +81,11 @@ pub fn assign_job(job: &AssignJob, shm: Option<&GraphSubscriber>) -> Result<Assi
     let t0 = Instant::now();
     let hash = mission_hash(&job.mission_id);
     loop {
-        // The rows are read where the edge-cost process wrote them.
+        // The rows are read where the edge-cost process wrote them. A sample that cannot be
+        // read counts as missing: the coordinator then sends the graph inline.
         match sub
-            .with_graph(hash, job.attempt, |rows| solve(&m, job, rows))
-            .map_err(|e| e.to_string())?
+            .with_graph(hash, job.nonce, |rows| solve(&m, job, rows))
+            .map_err(|e| format!("{GRAPH_NOT_IN_SHARED_MEMORY}: {e}"))?
         {
             Some(d) => {
                 let mut d = d?;
@@ -104,15 +105,7 @@ pub fn assign_job(job: &AssignJob, shm: Option<&GraphSubscriber>) -> Result<Assi
 
 /// Runs the process until it is stopped.
 pub fn run(id: &str, zenoh: &ZenohArgs, host: &str) -> Result<(), BusError> {
-    if !keys::valid_id(id) || !keys::valid_id(host) {
-        return Err(BusError::Other(format!(
-            "id {id:?} and host id {host:?} must be 1-64 characters of A-Z a-z 0-9 _ . -"
-        )));
-    }
-    let cleaned = local::clean_stale_resources();
-    if cleaned > 0 {
-        println!("assigner {id}: removed the iceoryx2 resources of {cleaned} dead processes");
-    }
+    uavmp_bus::process::start("assigner", id, host)?;
     // Subscribed before the liveliness token is declared, so no graph for us is missed.
     let shm = GraphSubscriber::create(id)
         .inspect_err(|e| eprintln!("assigner {id}: no iceoryx2 ({e}); graphs come by zenoh"))
@@ -161,6 +154,7 @@ mod tests {
         AssignJob {
             mission_id: "m".into(),
             attempt: 1,
+            nonce: 7,
             mission_json: PAPER_MISSION_JSON.into(),
             time_limit_s: 1.0,
             seed: 1,

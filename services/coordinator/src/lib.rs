@@ -8,7 +8,7 @@ mod stages;
 pub mod store;
 
 use serde_json::value::RawValue;
-use std::collections::{BTreeSet, HashMap, VecDeque};
+use std::collections::{BTreeSet, HashMap, HashSet, VecDeque};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, mpsc};
@@ -80,6 +80,8 @@ struct Coordinator {
     queue_cv: Condvar,
     workers: Mutex<HashMap<String, Arc<AtomicBool>>>,
     planner: Mutex<mpsc::Sender<String>>,
+    /// Missions whose planning waits for stage processes (told once).
+    waiting: Mutex<HashSet<String>>,
     rejected_internal: AtomicU64,
     rejected_submissions: AtomicU64,
     counter: AtomicU64,
@@ -104,6 +106,7 @@ pub fn run(opts: Options) -> Result<(), BusError> {
         queue_cv: Condvar::new(),
         workers: Mutex::new(HashMap::new()),
         planner: Mutex::new(tx),
+        waiting: Mutex::new(HashSet::new()),
         rejected_internal: AtomicU64::new(0),
         rejected_submissions: AtomicU64::new(0),
         counter: AtomicU64::new(0),
@@ -322,10 +325,26 @@ impl Coordinator {
             Ok(m) => m,
             Err(e) => return self.fail(id, e.to_string()),
         };
-        let head = match self.stages_1_2(id, &text) {
+        let head = match self.stages_1_2(id, &m, &text) {
             Ok(h) => h,
-            Err(e) => return self.fail(id, e),
+            Err(stages::StageError::Mission(e)) => return self.fail(id, e),
+            Err(stages::StageError::Transient(why)) => {
+                // Tell once per mission, then plan it again in a while; other missions are
+                // planned meanwhile.
+                if self.waiting.lock().unwrap().insert(id.to_string()) {
+                    println!("coordinator: mission {id} waits: {why}");
+                    self.event(id, "waiting", Some(why));
+                }
+                let tx = self.planner.lock().unwrap().clone();
+                let id = id.to_string();
+                std::thread::spawn(move || {
+                    std::thread::sleep(Duration::from_secs(2));
+                    let _ = tx.send(id);
+                });
+                return;
+            }
         };
+        self.waiting.lock().unwrap().remove(id);
         let stored = StoredPlan {
             head: MissionResult {
                 mission: m.name.clone(),

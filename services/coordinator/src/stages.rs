@@ -2,21 +2,29 @@
 //! `edge-cost` and a live `assigner` (a pair on one host when there is one), asks the
 //! edge-cost process for the graph — written into the assigner's iceoryx2 service when
 //! both share a host, inline over zenoh otherwise — then asks the assigner for the
-//! assignment. A process that dies, times out or answers garbage costs one attempt; a
-//! graph the assigner cannot find in shared memory is sent inline on the next attempt.
+//! assignment, and checks its legs against the assignment and the mission.
+//! A process that is missing, dies, times out or answers garbage makes the try
+//! [`StageError::Transient`]: the planner puts the mission back in its queue and serves
+//! other missions meanwhile. A graph the assigner cannot find in shared memory is sent
+//! inline on the next try. Only a rejection of the mission itself fails it.
 
 use crate::Coordinator;
 use crate::store::StoredLeg;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 use uavmp_assign::SolutionOutput;
 use uavmp_bus::keys::Stage;
 use uavmp_bus::msg::GRAPH_NOT_IN_SHARED_MEMORY;
-use uavmp_bus::{AssignJob, AssignReply, GraphDone, GraphJob, GraphReply, decode, encode, net};
+use uavmp_bus::{
+    AssignDone, AssignJob, AssignReply, GraphDone, GraphJob, GraphReply, WireLeg, decode, encode,
+    net,
+};
+use uavmp_model::Mission;
 use uavmp_pipeline::assignment::RouteSetEvaluation;
+use uavmp_pipeline::plan::legs_of;
 
-/// Tries of the two-stage chain before the mission fails.
-const ATTEMPTS: u32 = 4;
+/// Tries of the two-stage chain in one turn of the planner.
+const TRIES: u32 = 3;
 /// Longest wait for a graph (the 7 × 34 benchmark graph takes about a second).
 const GRAPH_TIMEOUT: Duration = Duration::from_secs(300);
 /// Added to the job's own time limit for the assignment's reply.
@@ -31,59 +39,57 @@ pub(crate) struct Head {
     pub t_assign_ms: f64,
 }
 
+pub(crate) enum StageError {
+    /// The mission cannot be planned (a stage process rejected it): it fails.
+    Mission(String),
+    /// No process, or none that answered usefully: plan the mission again later.
+    Transient(String),
+}
+
 struct Live {
     host: String,
     id: String,
 }
 
+/// A number no earlier try used, also across restarts of the coordinator.
+fn nonce() -> u64 {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    t ^ COUNTER
+        .fetch_add(1, Ordering::Relaxed)
+        .wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
 impl Coordinator {
     fn live(&self, stage: Stage) -> Vec<Live> {
-        let keys =
-            net::alive(&self.session, &stage.all(), Duration::from_secs(2)).unwrap_or_default();
+        let keys = net::alive(&self.session, &stage.all(), Duration::from_secs(2))
+            .inspect_err(|e| eprintln!("coordinator: liveliness of {}: {e}", stage.name()))
+            .unwrap_or_default();
         keys.iter()
-            .filter_map(|k| {
-                let found = stage.of(k).map(|(host, id)| Live {
-                    host: host.into(),
-                    id: id.into(),
-                });
-                if found.is_none() {
-                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
-                }
-                found
+            .filter_map(|k| stage.of(k))
+            .map(|(host, id)| Live {
+                host: host.into(),
+                id: id.into(),
             })
             .collect()
     }
 
-    /// A live edge-cost and a live assigner, on one host if possible; waits for them.
-    fn stage_pair(&self, id: &str) -> (Live, Live) {
-        let mut told = false;
-        loop {
-            let (mut ecs, mut asgs) = (self.live(Stage::EdgeCost), self.live(Stage::Assigner));
-            if !ecs.is_empty() && !asgs.is_empty() {
-                let pick = ecs
-                    .iter()
-                    .position(|e| asgs.iter().any(|a| a.host == e.host))
-                    .unwrap_or(0);
-                let ec = ecs.swap_remove(pick);
-                let a = asgs.iter().position(|a| a.host == ec.host).unwrap_or(0);
-                return (ec, asgs.swap_remove(a));
-            }
-            if !told {
-                let missing = if ecs.is_empty() {
-                    "edge-cost"
-                } else {
-                    "assigner"
-                };
-                println!("coordinator: mission {id} waits for an {missing} process");
-                self.event(
-                    id,
-                    "waiting",
-                    Some(format!("no {missing} process is alive")),
-                );
-                told = true;
-            }
-            std::thread::sleep(Duration::from_millis(500));
-        }
+    /// A live edge-cost and a live assigner, on one host if possible, avoiding the ids in
+    /// `avoid` (processes that just failed) when there are others.
+    fn stage_pair(&self, avoid: &[String]) -> Result<(Live, Live), String> {
+        let pick = |mut v: Vec<Live>, host: Option<&str>| {
+            v.sort_by_key(|l| (avoid.contains(&l.id), host.is_some_and(|h| h != l.host)));
+            v.into_iter().next()
+        };
+        let asgs = self.live(Stage::Assigner);
+        let ecs = self.live(Stage::EdgeCost);
+        let ec = pick(ecs, None).ok_or("no edge-cost process is alive")?;
+        let Some(asg) = pick(asgs, Some(&ec.host)) else {
+            return Err("no assigner process is alive".into());
+        };
+        Ok((ec, asg))
     }
 
     fn ask<J: serde::Serialize, R: serde::de::DeserializeOwned>(
@@ -103,16 +109,63 @@ impl Coordinator {
         }
     }
 
-    /// Stages 1 and 2 of mission `id`; `Err` is why the mission fails.
-    pub(crate) fn stages_1_2(&self, id: &str, mission_json: &str) -> Result<Head, String> {
+    /// The assigner's answer as a plan, or why it is garbage: its documents must parse and
+    /// its legs must be the legs of its assignment in this mission.
+    fn check_assignment(m: &Mission, a: AssignDone, g: &GraphDone) -> Result<Head, String> {
+        let assignment: SolutionOutput = serde_json::from_str(&a.assignment_json)
+            .map_err(|e| format!("the assignment does not parse: {e}"))?;
+        let article_assignment = a
+            .article_json
+            .as_deref()
+            .map(serde_json::from_str)
+            .transpose()
+            .map_err(|e| format!("the article's routes do not parse: {e}"))?;
+        let expected: Vec<WireLeg> = legs_of(m, &assignment)
+            .into_iter()
+            .map(|(uav, index, from, to)| WireLeg {
+                uav,
+                index: index as u32,
+                from: from.into(),
+                to: to.into(),
+            })
+            .collect();
+        if expected != a.legs {
+            return Err(format!(
+                "{} legs do not match the {} legs of its assignment",
+                a.legs.len(),
+                expected.len()
+            ));
+        }
+        Ok(Head {
+            assignment,
+            article_assignment,
+            legs: a.legs,
+            t_edges_ms: g.t_edges_ms,
+            t_assign_ms: a.t_assign_ms,
+        })
+    }
+
+    /// Stages 1 and 2 of mission `id`.
+    pub(crate) fn stages_1_2(
+        &self,
+        id: &str,
+        m: &Mission,
+        mission_json: &str,
+    ) -> Result<Head, StageError> {
         let mut inline = false;
+        let mut avoid: Vec<String> = Vec::new();
         let mut last = String::new();
-        for attempt in 1..=ATTEMPTS {
-            let (ec, asg) = self.stage_pair(id);
+        for attempt in 1..=TRIES {
+            if attempt > 1 {
+                std::thread::sleep(Duration::from_millis(500 << attempt));
+            }
+            let (ec, asg) = self.stage_pair(&avoid).map_err(StageError::Transient)?;
+            let nonce = nonce();
             let shm_reader = (!inline && ec.host == asg.host).then(|| asg.id.clone());
             let job = GraphJob {
                 mission_id: id.into(),
                 attempt,
+                nonce,
                 mission_json: mission_json.into(),
                 shm_reader,
             };
@@ -121,12 +174,16 @@ impl Coordinator {
                 Ok(GraphReply::Done(_)) => {
                     self.rejected_internal.fetch_add(1, Ordering::Relaxed);
                     last = format!("edge-cost {} answered for another job", ec.id);
+                    avoid.push(ec.id);
                     continue;
                 }
-                Ok(GraphReply::Rejected { reason }) => return Err(format!("stage 1: {reason}")),
+                Ok(GraphReply::Rejected { reason }) => {
+                    return Err(StageError::Mission(format!("stage 1: {reason}")));
+                }
                 Err(e) => {
                     last = format!("edge-cost {}: {e}", ec.id);
-                    eprintln!("coordinator: mission {id}: {last}; trying again");
+                    eprintln!("coordinator: mission {id}: {last}");
+                    avoid.push(ec.id);
                     continue;
                 }
             };
@@ -146,42 +203,29 @@ impl Coordinator {
             let ajob = AssignJob {
                 mission_id: id.into(),
                 attempt,
+                nonce,
                 mission_json: mission_json.into(),
                 time_limit_s: self.opts.plan.assign_time_limit_s,
                 seed: self.opts.plan.seed,
-                inline: g.inline,
+                inline: g.inline.clone(),
             };
             let timeout = Duration::from_secs_f64(ajob.time_limit_s) + ASSIGN_SLACK;
             match self.ask(&Stage::Assigner.jobs(&asg.id), &ajob, timeout) {
                 Ok(AssignReply::Done(a)) if a.mission_id == id && a.attempt == attempt => {
-                    let assignment = serde_json::from_str(&a.assignment_json)
-                        .map_err(|e| format!("stage 2: the assignment does not parse: {e}"))?;
-                    let article_assignment = a
-                        .article_json
-                        .as_deref()
-                        .map(serde_json::from_str)
-                        .transpose()
-                        .map_err(|e| format!("stage 2: the article's routes do not parse: {e}"))?;
-                    return Ok(Head {
-                        assignment,
-                        article_assignment,
-                        legs: a
-                            .legs
-                            .iter()
-                            .map(|l| StoredLeg {
-                                uav: l.uav,
-                                index: l.index,
-                                from: l.from,
-                                to: l.to,
-                            })
-                            .collect(),
-                        t_edges_ms: g.t_edges_ms,
-                        t_assign_ms: a.t_assign_ms,
-                    });
+                    match Self::check_assignment(m, a, &g) {
+                        Ok(head) => return Ok(head),
+                        Err(e) => {
+                            self.rejected_internal.fetch_add(1, Ordering::Relaxed);
+                            last = format!("assigner {}: garbage: {e}", asg.id);
+                            eprintln!("coordinator: mission {id}: {last}");
+                            avoid.push(asg.id);
+                        }
+                    }
                 }
                 Ok(AssignReply::Done(_)) => {
                     self.rejected_internal.fetch_add(1, Ordering::Relaxed);
                     last = format!("assigner {} answered for another job", asg.id);
+                    avoid.push(asg.id);
                 }
                 Ok(AssignReply::Rejected { reason })
                     if reason.starts_with(GRAPH_NOT_IN_SHARED_MEMORY) =>
@@ -190,13 +234,18 @@ impl Coordinator {
                     eprintln!("coordinator: mission {id}: {last}; sending the graph inline");
                     inline = true;
                 }
-                Ok(AssignReply::Rejected { reason }) => return Err(format!("stage 2: {reason}")),
+                Ok(AssignReply::Rejected { reason }) => {
+                    return Err(StageError::Mission(format!("stage 2: {reason}")));
+                }
                 Err(e) => {
                     last = format!("assigner {}: {e}", asg.id);
-                    eprintln!("coordinator: mission {id}: {last}; trying again");
+                    eprintln!("coordinator: mission {id}: {last}");
+                    avoid.push(asg.id);
                 }
             }
         }
-        Err(format!("stages 1–2 failed {ATTEMPTS} times, last: {last}"))
+        Err(StageError::Transient(format!(
+            "{TRIES} tries of stages 1-2 failed, last: {last}"
+        )))
     }
 }

@@ -8,22 +8,16 @@ use serde_json::value::RawValue;
 use std::fs::{self, File};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use uavmp_bus::WireNode;
 use uavmp_pipeline::MissionResult;
+
+/// A leg of a stored plan: the wire form the assigner sends.
+pub use uavmp_bus::WireLeg as StoredLeg;
 
 /// Stages 1–2 of an accepted mission: the result document without its legs, and the legs.
 #[derive(Debug, Serialize, Deserialize)]
 pub struct StoredPlan {
     pub head: MissionResult<Box<RawValue>>,
     pub legs: Vec<StoredLeg>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct StoredLeg {
-    pub uav: u32,
-    pub index: u32,
-    pub from: WireNode,
-    pub to: WireNode,
 }
 
 pub struct Store {

@@ -7,8 +7,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::{Duration, Instant};
 use uavmp_bus::graph::{GraphHeader, GraphPublisher, edge_rows};
 use uavmp_bus::keys::Stage;
-use uavmp_bus::local::{self, mission_hash};
-use uavmp_bus::{BusError, GraphDone, GraphJob, GraphReply, ZenohArgs, keys, net};
+use uavmp_bus::local::mission_hash;
+use uavmp_bus::{BusError, GraphDone, GraphJob, GraphReply, ZenohArgs, net};
 use uavmp_model::parse_mission;
 
 /// Plans the job's graph; the table goes to `publisher` when the job names a reader and
@@ -32,13 +32,12 @@ pub fn graph_job(job: &GraphJob, publisher: Option<&mut GraphPublisher>) -> Grap
     let rows = edge_rows(&m, &edges);
     let feasible = rows.iter().filter(|r| r.feasible == 1).count() as u32;
     let mut inline = Some(rows);
-    if let (Some(reader), Some(p)) = (&job.shm_reader, publisher) {
+    if let (Some(reader), Some(p), Some(rows)) = (&job.shm_reader, publisher, &inline) {
         let header = GraphHeader {
             mission_hash: mission_hash(&job.mission_id),
-            attempt: job.attempt,
-            edges: 0,
+            nonce: job.nonce,
+            edges: rows.len() as u32,
         };
-        let rows = inline.as_deref().unwrap_or_default();
         match p.send(reader, header, rows) {
             Ok(()) => inline = None,
             Err(e) => {
@@ -58,15 +57,7 @@ pub fn graph_job(job: &GraphJob, publisher: Option<&mut GraphPublisher>) -> Grap
 
 /// Runs the process until it is stopped.
 pub fn run(id: &str, zenoh: &ZenohArgs, host: &str) -> Result<(), BusError> {
-    if !keys::valid_id(id) || !keys::valid_id(host) {
-        return Err(BusError::Other(format!(
-            "id {id:?} and host id {host:?} must be 1-64 characters of A-Z a-z 0-9 _ . -"
-        )));
-    }
-    let cleaned = local::clean_stale_resources();
-    if cleaned > 0 {
-        println!("edge-cost {id}: removed the iceoryx2 resources of {cleaned} dead processes");
-    }
+    uavmp_bus::process::start("edge-cost", id, host)?;
     let mut publisher = GraphPublisher::create(id)
         .inspect_err(|e| eprintln!("edge-cost {id}: no iceoryx2 ({e}); graphs go by zenoh"))
         .ok();
@@ -119,6 +110,7 @@ mod tests {
         let mut job = GraphJob {
             mission_id: "m".into(),
             attempt: 1,
+            nonce: 7,
             mission_json: "{\"uavs\": 3}".into(),
             shm_reader: None,
         };

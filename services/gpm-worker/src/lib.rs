@@ -109,19 +109,7 @@ fn done(
 
 /// Runs the worker until the process is stopped.
 pub fn run(opts: Options) -> Result<(), BusError> {
-    if !keys::valid_id(&opts.id) {
-        return Err(BusError::Other(format!(
-            "worker id {:?} must be 1-64 characters of A-Z a-z 0-9 _ . -",
-            opts.id
-        )));
-    }
-    let cleaned = local::clean_stale_resources();
-    if cleaned > 0 {
-        println!(
-            "gpm-worker {}: removed the iceoryx2 resources of {cleaned} dead processes",
-            opts.id
-        );
-    }
+    uavmp_bus::process::start("gpm-worker", &opts.id, &opts.host_id)?;
     let publisher = match TrajPublisher::create(&opts.id) {
         Ok(p) => Some(p),
         Err(e) => {

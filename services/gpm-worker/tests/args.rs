@@ -10,5 +10,5 @@ fn a_wildcard_id_is_refused() {
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("worker id"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("id \"a/*\""));
 }

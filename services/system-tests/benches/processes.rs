@@ -60,6 +60,7 @@ fn zenoh_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
     let job = AssignJob {
         mission_id: "bench".into(),
         attempt: 1,
+        nonce: 1,
         mission_json: String::new(),
         time_limit_s: 1.0,
         seed: 1,
@@ -104,14 +105,14 @@ fn iceoryx2_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
         let t0 = Instant::now();
         let header = GraphHeader {
             mission_hash: 1,
-            attempt: round as u32,
+            nonce: round as u64,
             edges: 0,
         };
         publ.send(&name, header, rows).unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         let sum = loop {
             if let Some(s) = sub
-                .with_graph(1, round as u32, |r| r.iter().map(|e| e.cost_s).sum::<f64>())
+                .with_graph(1, round as u64, |r| r.iter().map(|e| e.cost_s).sum::<f64>())
                 .unwrap()
             {
                 break s;
@@ -129,7 +130,7 @@ fn iceoryx2_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
 fn main() {
     let quick = std::env::var_os("UAVMP_BENCH_QUICK").is_some();
     let mission = if quick {
-        repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")
+        tiny_mission()
     } else {
         repo_root().join("missions/paper-3uav-5tgt.json")
     };

@@ -59,6 +59,11 @@ pub fn bin(name: &str) -> PathBuf {
     p
 }
 
+/// The 2-UAV, 2-target mission of the tests (4 legs, seconds of GPM).
+pub fn tiny_mission() -> PathBuf {
+    repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")
+}
+
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
@@ -253,6 +258,21 @@ impl Stack {
             .args(["--connect", &self.endpoint()])
             .output()
             .expect("uavmp runs")
+    }
+
+    /// Submits the 2-UAV, 2-target test mission through the front door and waits until it
+    /// is done with all 4 legs; its id.
+    pub fn fly_tiny_mission(&self) -> String {
+        let s = self.client();
+        let text = std::fs::read(tiny_mission()).expect("the test mission");
+        let id = submit(&s, &text)["mission_id"]
+            .as_str()
+            .expect("accepted")
+            .to_string();
+        let stt = wait_done(&s, &id, Duration::from_secs(300));
+        assert_eq!(stt["state"], "done", "{stt}\n{}", self.logs());
+        assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
+        id
     }
 
     pub fn logs(&self) -> String {

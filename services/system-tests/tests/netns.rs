@@ -4,7 +4,6 @@
 //! is skipped and passes.
 
 use std::process::Command;
-use std::time::Duration;
 use uavmp_system_tests::*;
 
 fn ip(args: &[&str]) -> bool {
@@ -88,17 +87,7 @@ fn a_worker_in_another_network_namespace_takes_legs() {
         // another host for the carrier choice too: its trajectories come back by zenoh
         .args(["--host-id", "elsewhere"]);
     st.start_worker_cmd("far", cmd);
-    let s = st.client();
-    let id = submit(
-        &s,
-        &std::fs::read(repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")).unwrap(),
-    )["mission_id"]
-        .as_str()
-        .expect("accepted")
-        .to_string();
-    let stt = wait_done(&s, &id, Duration::from_secs(300));
-    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
-    assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
+    st.fly_tiny_mission();
     let wlog = st.worker("far").log_text();
     assert!(wlog.contains("4 legs solved"), "{}", st.logs());
     assert!(

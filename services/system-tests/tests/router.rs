@@ -28,16 +28,7 @@ fn a_worker_behind_a_zenoh_router_takes_legs() {
     cmd.args(["--id", "behind-router", "--connect", &router_ep])
         .args(["--host-id", "elsewhere"]);
     st.start_worker_cmd("behind-router", cmd);
-    let s = st.client();
-    let text =
-        std::fs::read(repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")).unwrap();
-    let id = submit(&s, &text)["mission_id"]
-        .as_str()
-        .expect("accepted")
-        .to_string();
-    let stt = wait_done(&s, &id, Duration::from_secs(300));
-    assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
-    assert_eq!(leg_keys(&result(&s, &id)).len(), 4);
+    st.fly_tiny_mission();
     let wlog = st.worker("behind-router").log_text();
     assert!(wlog.contains("4 legs solved"), "{}", st.logs());
     assert!(router.alive());

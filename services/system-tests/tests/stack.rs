@@ -7,10 +7,6 @@ use uavmp_bus::keys;
 use uavmp_system_tests::*;
 use zenoh::Wait;
 
-fn tiny() -> std::path::PathBuf {
-    repo_root().join("services/system-tests/data/tiny-2uav-2tgt.json")
-}
-
 #[test]
 fn a_mission_through_the_cli_matches_uavmp_plan() {
     let mut st = Stack::new("cli");
@@ -20,7 +16,7 @@ fn a_mission_through_the_cli_matches_uavmp_plan() {
     let out = st.dir.join("remote");
     let o = st.uavmp(&[
         "submit",
-        tiny().to_str().unwrap(),
+        tiny_mission().to_str().unwrap(),
         "--wait",
         "--out",
         out.to_str().unwrap(),
@@ -39,7 +35,7 @@ fn a_mission_through_the_cli_matches_uavmp_plan() {
         .to_string();
     let remote: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
-    let local = plan_in_process(&tiny(), &st.dir.join("local"));
+    let local = plan_in_process(&tiny_mission(), &st.dir.join("local"));
     assert_same_plan(&local, &remote);
     assert_eq!(leg_keys(&remote), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
     for k in 0..2 {
@@ -79,7 +75,7 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
         ("oversized", vec![b' '; (4 << 20) + 10], "limit"),
         (
             "wrong type",
-            std::fs::read_to_string(tiny())
+            std::fs::read_to_string(tiny_mission())
                 .unwrap()
                 .replacen("\"lambda\": 0.5", "\"lambda\": \"half\"", 1)
                 .into_bytes(),
@@ -148,16 +144,16 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
         .declare_token("uavmp/workers/bogus-not-a-worker")
         .wait()
         .unwrap();
-    // A stage token whose key names no process: the coordinator must skip it.
+    // A stage token whose key names no valid process: planning must not trip over it.
     let _stage_token = s
         .liveliness()
-        .declare_token("uavmp/assigner/only-a-host")
+        .declare_token("uavmp/assigner/some-host/not!an!id")
         .wait()
         .unwrap();
     std::thread::sleep(Duration::from_millis(300));
     drop(token);
     // still serving: a good mission completes with every leg
-    let v = submit(&s, &std::fs::read(tiny()).unwrap());
+    let v = submit(&s, &std::fs::read(tiny_mission()).unwrap());
     let id = v["mission_id"].as_str().expect("accepted").to_string();
     let stt = wait_done(&s, &id, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
@@ -191,7 +187,7 @@ fn a_worker_killed_mid_leg_loses_no_leg() {
     st.start_coordinator();
     st.start_worker("doomed");
     let s = st.client();
-    let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
+    let id = submit(&s, &std::fs::read(tiny_mission()).unwrap())["mission_id"]
         .as_str()
         .expect("accepted")
         .to_string();
@@ -211,7 +207,7 @@ fn a_worker_killed_mid_leg_loses_no_leg() {
     let clog = st.coordinator.as_ref().unwrap().log_text();
     assert!(clog.contains("dispatching again"), "{clog}");
     assert!(clog.contains("worker doomed is gone"), "{clog}");
-    let local = plan_in_process(&tiny(), &st.dir.join("local"));
+    let local = plan_in_process(&tiny_mission(), &st.dir.join("local"));
     assert_same_plan(&local, &r);
 }
 
@@ -221,7 +217,7 @@ fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
     st.start_coordinator();
     st.start_worker("w");
     let s = st.client();
-    let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
+    let id = submit(&s, &std::fs::read(tiny_mission()).unwrap())["mission_id"]
         .as_str()
         .expect("accepted")
         .to_string();
@@ -241,7 +237,7 @@ fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
     assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());
     let r = result(&s, &id);
     assert_eq!(leg_keys(&r), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
-    let local = plan_in_process(&tiny(), &st.dir.join("local"));
+    let local = plan_in_process(&tiny_mission(), &st.dir.join("local"));
     assert_same_plan(&local, &r);
 }
 
@@ -301,7 +297,7 @@ fn a_stuck_worker_times_out_and_a_lying_worker_is_quarantined() {
         c.log_text()
     );
     let s = st.client();
-    let id = submit(&s, &std::fs::read(tiny()).unwrap())["mission_id"]
+    let id = submit(&s, &std::fs::read(tiny_mission()).unwrap())["mission_id"]
         .as_str()
         .expect("accepted")
         .to_string();
@@ -343,14 +339,14 @@ fn a_mission_waits_for_a_missing_assigner_and_a_new_one_finishes_it() {
     // SIGKILL the assigner: its token goes, its iceoryx2 service is left behind.
     st.stages[1].kill();
     let s = st.client();
-    let v = submit(&s, &std::fs::read(tiny()).unwrap());
+    let v = submit(&s, &std::fs::read(tiny_mission()).unwrap());
     let id = v["mission_id"].as_str().expect("accepted").to_string();
     std::thread::sleep(Duration::from_secs(2));
     let stt = ask(&s, &keys::status(&id), Vec::new(), Duration::from_secs(10));
     assert_eq!(stt["state"], "planning", "{stt}");
     let c = st.coordinator.as_mut().unwrap();
     assert!(
-        c.wait_for("waits for an assigner process", Duration::from_secs(30)),
+        c.wait_for("no assigner process is alive", Duration::from_secs(30)),
         "{}",
         c.log_text()
     );

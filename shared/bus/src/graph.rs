@@ -34,13 +34,14 @@ pub struct EdgeRow {
     pub length_m: f64,
 }
 
-/// Which mission and attempt a graph sample belongs to.
+/// Which job a graph sample belongs to: the mission and the job's nonce (unique per try,
+/// also across coordinator restarts).
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("uavmp::GraphHeader")]
 pub struct GraphHeader {
     pub mission_hash: u64,
-    pub attempt: u32,
+    pub nonce: u64,
     pub edges: u32,
 }
 
@@ -101,7 +102,7 @@ pub fn edge_rows(m: &Mission, edges: &[Edge]) -> Vec<EdgeRow> {
 
 /// The cost table of `rows` for mission `m`; `Err` names the first row that does not fit
 /// the mission (unknown node kind, aircraft index out of range, a feasible edge without a
-/// finite positive cost).
+/// finite cost ≥ 0).
 pub fn cost_table<'a>(types: &'a [String], rows: &[EdgeRow]) -> Result<CostTable<'a>, String> {
     let mut out = Vec::with_capacity(rows.len());
     for (k, r) in rows.iter().enumerate() {
@@ -118,7 +119,7 @@ pub fn cost_table<'a>(types: &'a [String], rows: &[EdgeRow]) -> Result<CostTable
         })?;
         let cost = match r.feasible {
             0 => None,
-            1 if r.cost_s.is_finite() && r.cost_s > 0.0 => Some(r.cost_s),
+            1 if r.cost_s.is_finite() && r.cost_s >= 0.0 => Some(r.cost_s),
             1 => return Err(format!("edge row {k}: feasible with cost {}", r.cost_s)),
             f => return Err(format!("edge row {k}: feasible flag {f} is not 0 or 1")),
         };
@@ -142,6 +143,9 @@ fn open_service(node: &Node<ipc::Service>, assigner: &str) -> Result<GraphServic
     node.service_builder(&service_name(assigner)?)
         .publish_subscribe::<[EdgeRow]>()
         .user_header::<GraphHeader>()
+        // One reader (the assigner), a few writers (edge-cost processes on this host).
+        .max_subscribers(1)
+        .max_publishers(8)
         .subscriber_max_buffer_size(4)
         .history_size(0)
         .open_or_create()
@@ -171,6 +175,10 @@ impl GraphPublisher {
         rows: &[EdgeRow],
     ) -> Result<(), BusError> {
         if !self.publishers.contains_key(assigner) {
+            // Assigners come and go (a restarted one has a new id): keep a few ports only.
+            if self.publishers.len() >= 8 {
+                self.publishers.clear();
+            }
             let service = open_service(&self.node, assigner)?;
             let p = service
                 .publisher_builder()
@@ -214,17 +222,19 @@ impl GraphSubscriber {
         })
     }
 
-    /// Calls `read` on the rows of (mission, attempt) in shared memory, if that sample has
-    /// arrived; samples of other missions or attempts are dropped (stale).
+    /// Calls `read` on the rows of job (mission, nonce) in shared memory, if that sample
+    /// has arrived. Samples received before it are dropped: the coordinator asks one
+    /// assigner one job at a time, and the edge-cost process sends a job's sample before it
+    /// answers, so anything older belongs to a job that was given up.
     pub fn with_graph<T>(
         &self,
         mission_hash: u64,
-        attempt: u32,
+        nonce: u64,
         read: impl FnOnce(&[EdgeRow]) -> T,
     ) -> Result<Option<T>, BusError> {
         while let Some(sample) = self.subscriber.receive().map_err(iox)? {
             let h = *sample.user_header();
-            if (h.mission_hash, h.attempt) != (mission_hash, attempt) {
+            if (h.mission_hash, h.nonce) != (mission_hash, nonce) {
                 continue;
             }
             let rows: &[EdgeRow] = sample.payload();
@@ -285,9 +295,9 @@ mod tests {
         let name = format!("graph-test-{}", std::process::id());
         let sub = GraphSubscriber::create(&name).unwrap();
         let mut publ = GraphPublisher::create(&name).unwrap();
-        let h = |attempt| GraphHeader {
+        let h = |nonce| GraphHeader {
             mission_hash: 42,
-            attempt,
+            nonce,
             edges: 0,
         };
         publ.send(&name, h(1), &rows[..5]).unwrap();

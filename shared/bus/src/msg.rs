@@ -111,6 +111,8 @@ pub struct GraphJob {
     pub mission_id: String,
     /// 1 for the first try, +1 for each retry.
     pub attempt: u32,
+    /// Unique per try (also across coordinator restarts): names the graph's iceoryx2 sample.
+    pub nonce: u64,
     pub mission_json: String,
     /// The assigner that will read the graph, when it shares the edge-cost's host: the rows
     /// go to its iceoryx2 service. `None`: the rows come back inline in the reply.
@@ -138,8 +140,9 @@ pub enum GraphReply {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AssignJob {
     pub mission_id: String,
-    /// The attempt of the [`GraphJob`] whose graph to read.
+    /// The attempt and nonce of the [`GraphJob`] whose graph to read.
     pub attempt: u32,
+    pub nonce: u64,
     pub mission_json: String,
     pub time_limit_s: f64,
     pub seed: u64,

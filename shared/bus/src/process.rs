@@ -2,8 +2,23 @@
 //! line — its id, the zenoh options as the zenoh tools name them, this host's id, its thread
 //! count — and how they turn into a session's options.
 
-use crate::net::ZenohArgs;
+use crate::net::{BusError, ZenohArgs};
 use std::path::PathBuf;
+
+/// What a stage process does first: checks that its id and host id are single key chunks
+/// and removes the iceoryx2 resources that dead processes left behind.
+pub fn start(kind: &str, id: &str, host: &str) -> Result<(), BusError> {
+    if !crate::keys::valid_id(id) || !crate::keys::valid_id(host) {
+        return Err(BusError::Other(format!(
+            "{kind}: id {id:?} and host id {host:?} must be 1-64 characters of A-Z a-z 0-9 _ . -"
+        )));
+    }
+    let cleaned = crate::local::clean_stale_resources();
+    if cleaned > 0 {
+        println!("{kind} {id}: removed the iceoryx2 resources of {cleaned} dead processes");
+    }
+    Ok(())
+}
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct ProcessArgs {

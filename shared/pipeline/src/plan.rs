@@ -107,8 +107,9 @@ fn find_edge(edges: &[Edge], from: Node, to: Node, aircraft: &str) -> Option<usi
 }
 
 /// Stages 1 and 2 of a mission: its graph, its assignment and the legs to fly, each with the
-/// index of its edge in `edges`. The planner processes run this step in the coordinator and
-/// hand the legs to workers one at a time.
+/// index of its edge in `edges`. The planner processes run the same steps (stage 1 on
+/// `edge-cost`, stage 2 through [`assign_mission`] on `assigner`) and hand the legs to
+/// workers one at a time.
 #[derive(Debug, Clone)]
 pub struct PlanHead {
     pub edges: Vec<Edge>,
