@@ -5,7 +5,9 @@
 //! of each guess's path length to the optimised trajectory's (Figure 11).
 //! `GUESS_BENCH_PER_CLASS` (default 5) sets the random legs per class, `GUESS_BENCH_ONLY`
 //! = "paper" or "random" one part, `GUESS_BENCH_KINDS` = "ci,cr" (say) the guesses,
-//! `GUESS_BENCH_MARGIN` the mesh's duration margin (`LegOptions::duration_margin`).
+//! `GUESS_BENCH_MARGIN` the mesh's duration margin (`LegOptions::duration_margin`),
+//! `GUESS_BENCH_N` the LG points per interval, `GUESS_BENCH_MAX_INTERVAL` the longest
+//! interval (s).
 
 use std::collections::BTreeMap;
 use uavmp_gpm::LegOptions;
@@ -48,6 +50,18 @@ fn main() {
         .and_then(|v| v.parse().ok())
     {
         opts.duration_margin = m;
+    }
+    if let Some(n) = std::env::var("GUESS_BENCH_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        opts.points_per_interval = n;
+    }
+    if let Some(h) = std::env::var("GUESS_BENCH_MAX_INTERVAL")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        opts.max_interval_s = h;
     }
     let kinds: Vec<GuessKind> = match std::env::var("GUESS_BENCH_KINDS") {
         Ok(list) => list.split(',').filter_map(GuessKind::parse).collect(),
