@@ -240,6 +240,9 @@ pub fn straight_line_guess(start: &StateRad, end: &StateRad, end_course: f64) ->
 /// 14.5 m to 4.8 m. The throttle is not penalised.
 pub const LEG_CONTROL_PENALTY: [f64; 3] = [1e-2, 1e-2, 0.0];
 
+/// End error (m) above which a converged leg is refined (the target is ≤ 12 m).
+pub const REFINE_ABOVE_M: f64 = 8.0;
+
 /// How a leg is meshed and solved.
 #[derive(Debug, Clone)]
 pub struct LegOptions {
@@ -254,6 +257,11 @@ pub struct LegOptions {
     /// Solve first on a coarse mesh (intervals at most this long, same points per interval)
     /// and start the real mesh from that solution instead of the guess; None: off.
     pub coarse_start_interval_s: Option<f64>,
+    /// Mesh refinement: a converged leg whose independently integrated end point misses
+    /// the target by more than this (m) is solved again on a mesh with 1.5× the intervals,
+    /// started from its own solution; the re-solve is kept when it converges with a smaller
+    /// end error. None: off.
+    pub refine_above_m: Option<f64>,
     pub sqp: SqpSettings,
     pub integration: IntegrationSettings,
 }
@@ -267,6 +275,7 @@ impl Default for LegOptions {
             duration_margin: 1.1,
             obstacle_margin_m: 50.0,
             coarse_start_interval_s: None,
+            refine_above_m: Some(REFINE_ABOVE_M),
             sqp: SqpSettings {
                 control_penalty: LEG_CONTROL_PENALTY.to_vec(),
                 ..SqpSettings::default()
@@ -462,18 +471,44 @@ pub fn solve_leg(
     let mut gpm = solve(&leg, &mesh, &first, &opts.sqp);
     if let Some(c) = coarse_stats {
         // Count the coarse solve in the totals: it is part of this leg's cost.
-        let st = &mut gpm.stats;
-        st.coarse_qps = c.qps;
-        st.qps += c.qps;
-        st.elastic_qps += c.elastic_qps;
-        st.regularised_retries += c.regularised_retries;
-        st.ipm_iterations += c.ipm_iterations;
-        st.active_set_qps += c.active_set_qps;
-        st.active_set_rejections += c.active_set_rejections;
-        st.time_s += c.time_s;
-        st.qp_time_s += c.qp_time_s;
+        gpm.stats.absorb(&c);
+        gpm.stats.coarse_qps = c.qps;
     }
-    let verification = verify_leg(&leg, &gpm, &opts.integration);
+    let mut verification = verify_leg(&leg, &gpm, &opts.integration);
+    if let Some(limit) = opts.refine_above_m
+        && gpm.status.is_converged()
+        && verification.end_position_error_m > limit
+    {
+        let fine = Mesh::uniform(
+            (mesh.intervals() as f64 * 1.5).ceil() as usize,
+            opts.points_per_interval,
+        );
+        let r = gpm.resample(1.0);
+        let start = Guess {
+            t: r.t,
+            x: r.x,
+            u: Some(r.u),
+        };
+        let mut f = solve(&leg, &fine, &start, &opts.sqp);
+        let better = f
+            .status
+            .is_converged()
+            .then(|| verify_leg(&leg, &f, &opts.integration));
+        match better {
+            Some(v) if v.end_position_error_m < verification.end_position_error_m => {
+                let refine = f.stats.qps;
+                f.stats.absorb(&gpm.stats);
+                f.stats.coarse_qps = gpm.stats.coarse_qps;
+                f.stats.refine_qps = refine;
+                gpm = f;
+                verification = v;
+            }
+            _ => {
+                gpm.stats.absorb(&f.stats);
+                gpm.stats.refine_qps = f.stats.qps;
+            }
+        }
+    }
     let summary = summarize(&leg, &verification.dense);
     LegSolution {
         gpm,

@@ -107,11 +107,29 @@ pub struct SolveStats {
     /// QPs of the coarse-mesh start (`LegOptions::coarse_start_interval_s`), included in
     /// the counts above.
     pub coarse_qps: usize,
+    /// QPs of the refinement re-solve (`LegOptions::refine_above_m`), included above.
+    pub refine_qps: usize,
     pub time_s: f64,
     pub qp_time_s: f64,
     pub n_variables: usize,
     pub n_rows: usize,
     pub final_violation: f64,
+}
+
+impl SolveStats {
+    /// Adds the work of another solve of the same leg (a coarse start, a refinement).
+    pub fn absorb(&mut self, o: &SolveStats) {
+        self.qps += o.qps;
+        self.elastic_qps += o.elastic_qps;
+        self.regularised_retries += o.regularised_retries;
+        self.line_search_failures += o.line_search_failures;
+        self.ipm_iterations += o.ipm_iterations;
+        self.qp_rebuilds += o.qp_rebuilds;
+        self.active_set_qps += o.active_set_qps;
+        self.active_set_rejections += o.active_set_rejections;
+        self.time_s += o.time_s;
+        self.qp_time_s += o.qp_time_s;
+    }
 }
 
 /// A first guess: a time series of states and optionally controls; t_f is its last time

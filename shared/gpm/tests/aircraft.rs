@@ -1,6 +1,7 @@
 //! The aircraft leg: generic dynamics against the model crate's f64 derivative, exact
 //! derivatives against finite differences, and two of the article's legs solved from SI
-//! and verified by integration (the other six run in `benches/legs.rs`).
+//! and verified by integration (the other six run in `benches/legs.rs`), and the mesh
+//! refinement of a leg whose verified end point misses.
 
 use proptest::prelude::*;
 use uavmp_gpm::aircraft_leg::{AircraftLeg, aircraft_dynamics, end_course_candidates};
@@ -111,4 +112,44 @@ fn article_legs_converge_from_si() {
         assert!((e[0] - l.end.x).abs() < 1e-3 && (e[1] - l.end.y).abs() < 1e-3);
         assert!(s.gpm.t_f > 60.0 && s.gpm.t_f < 400.0);
     }
+}
+
+#[test]
+fn a_leg_whose_end_point_misses_is_solved_again_on_a_finer_mesh() {
+    // A mesh of 20 s intervals is too coarse for this leg: the integrated end point misses
+    // by tens of metres. With refinement on, the leg is solved again on a finer mesh.
+    let l = &article_legs()[0];
+    let coarse = LegOptions {
+        max_interval_s: 20.0,
+        refine_above_m: None,
+        ..LegOptions::default()
+    };
+    let plain = solve_leg_si(&l.aircraft, &l.start, &l.end, &l.obstacles, &coarse);
+    assert!(plain.gpm.status.is_converged());
+    let miss = plain.verification.end_position_error_m;
+    assert!(miss > 8.0, "the coarse mesh should miss: {miss} m");
+    assert_eq!(plain.gpm.stats.refine_qps, 0);
+    let refined = solve_leg_si(
+        &l.aircraft,
+        &l.start,
+        &l.end,
+        &l.obstacles,
+        &LegOptions {
+            refine_above_m: Some(8.0),
+            ..coarse
+        },
+    );
+    assert!(refined.gpm.status.is_converged());
+    assert!(refined.gpm.stats.refine_qps > 0);
+    assert!(
+        refined.gpm.stats.qps > refined.gpm.stats.refine_qps,
+        "the counts include the first solve"
+    );
+    assert!(
+        refined.verification.end_position_error_m < miss,
+        "{} m after, {miss} m before",
+        refined.verification.end_position_error_m
+    );
+    // Same optimum within the discretisation's spread (GPM-NOTES: ~0.05 s).
+    assert!((refined.gpm.t_f - plain.gpm.t_f).abs() < 0.5);
 }
