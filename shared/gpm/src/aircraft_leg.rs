@@ -259,8 +259,8 @@ pub struct LegOptions {
     pub coarse_start_interval_s: Option<f64>,
     /// Mesh refinement: a converged leg whose independently integrated end point misses
     /// the target by more than this (m) is solved again on a mesh with 1.5× the intervals,
-    /// started from its own solution; the re-solve is kept when it converges with a smaller
-    /// end error. None: off.
+    /// started from its own solution; the re-solve is kept when it converges to the same
+    /// optimum (t_f within 1 %) with a smaller end error. None: off.
     pub refine_above_m: Option<f64>,
     pub sqp: SqpSettings,
     pub integration: IntegrationSettings,
@@ -472,7 +472,7 @@ pub fn solve_leg(
     if let Some(c) = coarse_stats {
         // Count the coarse solve in the totals: it is part of this leg's cost.
         gpm.stats.absorb(&c);
-        gpm.stats.coarse_qps = c.qps;
+        gpm.stats.coarse_qps += c.qps;
     }
     let mut verification = verify_leg(&leg, &gpm, &opts.integration);
     if let Some(limit) = opts.refine_above_m
@@ -490,23 +490,18 @@ pub fn solve_leg(
             u: Some(r.u),
         };
         let mut f = solve(&leg, &fine, &start, &opts.sqp);
-        let better = f
-            .status
-            .is_converged()
+        f.stats.refine_qps = f.stats.qps;
+        // Kept when it is the same optimum (t_f within 1 %) and lands closer.
+        let same_optimum = (f.t_f - gpm.t_f).abs() <= 0.01 * gpm.t_f;
+        let better = (f.status.is_converged() && same_optimum)
             .then(|| verify_leg(&leg, &f, &opts.integration));
         match better {
             Some(v) if v.end_position_error_m < verification.end_position_error_m => {
-                let refine = f.stats.qps;
                 f.stats.absorb(&gpm.stats);
-                f.stats.coarse_qps = gpm.stats.coarse_qps;
-                f.stats.refine_qps = refine;
                 gpm = f;
                 verification = v;
             }
-            _ => {
-                gpm.stats.absorb(&f.stats);
-                gpm.stats.refine_qps = f.stats.qps;
-            }
+            _ => gpm.stats.absorb(&f.stats),
         }
     }
     let summary = summarize(&leg, &verification.dense);

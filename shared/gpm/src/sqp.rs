@@ -127,6 +127,8 @@ impl SolveStats {
         self.qp_rebuilds += o.qp_rebuilds;
         self.active_set_qps += o.active_set_qps;
         self.active_set_rejections += o.active_set_rejections;
+        self.coarse_qps += o.coarse_qps;
+        self.refine_qps += o.refine_qps;
         self.time_s += o.time_s;
         self.qp_time_s += o.qp_time_s;
     }

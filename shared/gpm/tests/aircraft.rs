@@ -90,6 +90,10 @@ fn article_legs_converge_from_si() {
             l.name,
             v.end_position_error_m
         );
+        // Within the refinement threshold on the default mesh: no second solve.
+        if v.end_position_error_m < 8.0 {
+            assert_eq!(s.gpm.stats.refine_qps, 0, "{}", l.name);
+        }
         assert!(
             v.end_speed_error_mps < 1.0,
             "{}: speed error {}",
@@ -140,11 +144,12 @@ fn a_leg_whose_end_point_misses_is_solved_again_on_a_finer_mesh() {
         },
     );
     assert!(refined.gpm.status.is_converged());
-    assert!(refined.gpm.stats.refine_qps > 0);
-    assert!(
-        refined.gpm.stats.qps > refined.gpm.stats.refine_qps,
-        "the counts include the first solve"
-    );
+    let st = &refined.gpm.stats;
+    assert!(st.refine_qps > 0);
+    // The first solve is the plain one, counted once, plus the re-solve.
+    assert_eq!(st.qps, plain.gpm.stats.qps + st.refine_qps, "{st:?}");
+    // The re-solve was kept: it is on the finer mesh.
+    assert!(refined.gpm.intervals.len() > plain.gpm.intervals.len());
     assert!(
         refined.verification.end_position_error_m < miss,
         "{} m after, {miss} m before",

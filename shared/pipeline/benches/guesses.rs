@@ -7,7 +7,7 @@
 //! = "paper" or "random" one part, `GUESS_BENCH_KINDS` = "ci,cr" (say) the guesses,
 //! `GUESS_BENCH_MARGIN` the mesh's duration margin (`LegOptions::duration_margin`),
 //! `GUESS_BENCH_N` the LG points per interval, `GUESS_BENCH_MAX_INTERVAL` the longest
-//! interval (s).
+//! interval (s), `GUESS_BENCH_NO_REFINE=1` switches the mesh refinement off.
 
 use std::collections::BTreeMap;
 use uavmp_gpm::LegOptions;
@@ -56,6 +56,9 @@ fn main() {
         .and_then(|v| v.parse().ok())
     {
         opts.points_per_interval = n;
+    }
+    if std::env::var("GUESS_BENCH_NO_REFINE").is_ok() {
+        opts.refine_above_m = None;
     }
     if let Some(h) = std::env::var("GUESS_BENCH_MAX_INTERVAL")
         .ok()
