@@ -2,6 +2,7 @@
 # Starts the uavmp stack on this host: the coordinator (front door on tcp/127.0.0.1:7447),
 # one edge-cost and one assigner process (stages 1 and 2) and N gpm-workers. Logs and pid files go to one folder; prints readiness.
 #   orchestration/up.sh [--workers N] [--run-dir DIR] [--build]
+# Binaries from $UAVMP_BIN_DIR (default target/release), built when missing or with --build.
 # Stop it with orchestration/down.sh [--run-dir DIR].
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"

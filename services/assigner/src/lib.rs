@@ -12,7 +12,7 @@ use uavmp_bus::{AssignDone, AssignJob, AssignReply, BusError, WireLeg, ZenohArgs
 use uavmp_model::{Mission, parse_mission};
 use uavmp_pipeline::{PlanOptions, assign_mission};
 
-use uavmp_bus::msg::GRAPH_NOT_IN_SHARED_MEMORY;
+use uavmp_bus::msg::{BAD_JOB, GRAPH_NOT_IN_SHARED_MEMORY};
 
 /// How long a job waits for its graph sample in shared memory (the edge-cost process sends
 /// it before it answers the coordinator, so it is normally there already).
@@ -22,7 +22,7 @@ const MAX_TIME_LIMIT_S: f64 = 600.0;
 
 fn solve(m: &Mission, job: &AssignJob, rows: &[EdgeRow]) -> Result<AssignDone, String> {
     let types = aircraft_types(m);
-    let costs = cost_table(&types, rows)?;
+    let costs = cost_table(&types, rows).map_err(|e| format!("{BAD_JOB}: {e}"))?;
     let opts = PlanOptions {
         seed: job.seed,
         assign_time_limit_s: job.time_limit_s,
@@ -63,7 +63,7 @@ pub fn assign_job(job: &AssignJob, shm: Option<&GraphSubscriber>) -> Result<Assi
         && job.time_limit_s <= MAX_TIME_LIMIT_S)
     {
         return Err(format!(
-            "time_limit_s {} is outside (0, {MAX_TIME_LIMIT_S}]",
+            "{BAD_JOB}: time_limit_s {} is outside (0, {MAX_TIME_LIMIT_S}]",
             job.time_limit_s
         ));
     }
@@ -119,7 +119,7 @@ pub fn run(id: &str, zenoh: &ZenohArgs, host: &str) -> Result<(), BusError> {
         &format!("assigner {id} ready"),
         |job: Result<AssignJob, String>| {
             let r = job
-                .map_err(|e| format!("not an assignment job: {e}"))
+                .map_err(|e| format!("{BAD_JOB}: not an assignment job: {e}"))
                 .and_then(|job| assign_job(&job, shm.as_ref()));
             match r {
                 Ok(d) => {
@@ -175,11 +175,13 @@ mod tests {
         assert_eq!(d.legs.len(), head.legs.len());
         let mut j = job(Some(rows));
         j.time_limit_s = f64::NAN;
-        assert!(assign_job(&j, None).unwrap_err().contains("time_limit_s"));
+        let e = assign_job(&j, None).unwrap_err();
+        assert!(e.starts_with(BAD_JOB) && e.contains("time_limit_s"), "{e}");
         let e = assign_job(&job(None), None).unwrap_err();
         assert!(e.starts_with(GRAPH_NOT_IN_SHARED_MEMORY), "{e}");
         let mut j = job(Some(vec![EdgeRow::default(); 2]));
         j.inline.as_mut().unwrap()[1].from_kind = 5;
-        assert!(assign_job(&j, None).unwrap_err().contains("edge row 1"));
+        let e = assign_job(&j, None).unwrap_err();
+        assert!(e.starts_with(BAD_JOB) && e.contains("edge row 1"), "{e}");
     }
 }

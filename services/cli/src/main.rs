@@ -60,11 +60,12 @@ enum Command {
     /// Submit a mission to the planner stack over zenoh; prints its id.
     Submit {
         mission: PathBuf,
-        /// Show progress until the mission is done, then write its result.
+        /// Show progress until the mission is done, then write its result (result.json and a
+        /// CSV per leg, as `uavmp plan`) into --out.
         #[arg(long)]
         wait: bool,
-        /// Folder for the result with --wait.
-        #[arg(long)]
+        /// Folder for the result with --wait [default: out].
+        #[arg(long, requires = "wait")]
         out: Option<PathBuf>,
         #[command(flatten)]
         zenoh: remote::ZenohOpts,

@@ -21,8 +21,8 @@ pub struct ZenohOpts {
     #[arg(short = 'e', long, global = false)]
     pub connect: Vec<String>,
     /// How long to wait for each answer of the stack, in seconds.
-    #[arg(long, default_value_t = 30.0, global = false)]
-    pub timeout_s: f64,
+    #[arg(long, default_value = "30", value_parser = uavmp_bus::process::seconds, global = false)]
+    pub timeout_s: Duration,
 }
 
 impl ZenohOpts {
@@ -43,7 +43,7 @@ impl ZenohOpts {
     }
 
     fn timeout(&self) -> Duration {
-        Duration::from_secs_f64(self.timeout_s.clamp(0.1, 86_400.0))
+        self.timeout_s
     }
 }
 

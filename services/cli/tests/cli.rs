@@ -168,6 +168,19 @@ fn bad_input_is_refused_with_the_field_named() {
         &uavmp(&["plan", "--guess", "zz", "--out", tmp("o").to_str().unwrap()]),
         "zz",
     );
+    // Options of the stack's clients are checked before any connection is tried.
+    assert_refused(
+        &uavmp(&["status", "m1", "--timeout-s", "nan"]),
+        "not a number of seconds",
+    );
+    assert_refused(
+        &uavmp(&["status", "m1", "--timeout-s", "1e20"]),
+        "at most a week",
+    );
+    assert_refused(
+        &uavmp(&["submit", paper().as_str(), "--out", "x"]),
+        "--wait",
+    );
 }
 
 #[test]

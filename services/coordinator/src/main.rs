@@ -27,8 +27,8 @@ struct Args {
     #[arg(short = 'e', long)]
     connect: Vec<String>,
     /// A leg unanswered for this long is dispatched again.
-    #[arg(long, default_value_t = 900.0)]
-    leg_timeout_s: f64,
+    #[arg(long, default_value = "900", value_parser = uavmp_bus::process::seconds)]
+    leg_timeout_s: Duration,
     /// Attempts of one leg before its mission fails.
     #[arg(long, default_value_t = 5)]
     max_attempts: u32,
@@ -49,9 +49,6 @@ fn main() -> anyhow::Result<()> {
     let Some(guess) = GuessKind::parse(&a.guess) else {
         anyhow::bail!("--guess: \"{}\" is not one of si, bi, vi, ci, cr", a.guess);
     };
-    if !(a.leg_timeout_s.is_finite() && a.leg_timeout_s > 0.0) {
-        anyhow::bail!("--leg-timeout-s must be a positive number of seconds");
-    }
     let listen = if a.listen.is_empty() && a.zenoh_config.is_none() {
         vec!["tcp/127.0.0.1:7447".to_string()]
     } else {
@@ -65,7 +62,7 @@ fn main() -> anyhow::Result<()> {
             listen,
             mode: a.zenoh_config.is_none().then(|| "peer".to_string()),
         },
-        leg_timeout: Duration::from_secs_f64(a.leg_timeout_s),
+        leg_timeout: a.leg_timeout_s,
         max_attempts: a.max_attempts,
         plan: PlanOptions {
             seed: a.seed,

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 use uavmp_assign::SolutionOutput;
 use uavmp_bus::keys::Stage;
-use uavmp_bus::msg::GRAPH_NOT_IN_SHARED_MEMORY;
+use uavmp_bus::msg::{BAD_JOB, GRAPH_NOT_IN_SHARED_MEMORY};
 use uavmp_bus::{
     AssignDone, AssignJob, AssignReply, GraphDone, GraphJob, GraphReply, WireLeg, decode, encode,
     net,
@@ -157,7 +157,8 @@ impl Coordinator {
         let mut last = String::new();
         for attempt in 1..=TRIES {
             if attempt > 1 {
-                std::thread::sleep(Duration::from_millis(500 << attempt));
+                // 1 s, then 2 s (docs/protocol.md).
+                std::thread::sleep(Duration::from_millis(500 << (attempt - 1)));
             }
             let (ec, asg) = self.stage_pair(&avoid).map_err(StageError::Transient)?;
             let nonce = nonce();
@@ -174,6 +175,13 @@ impl Coordinator {
                 Ok(GraphReply::Done(_)) => {
                     self.rejected_internal.fetch_add(1, Ordering::Relaxed);
                     last = format!("edge-cost {} answered for another job", ec.id);
+                    avoid.push(ec.id);
+                    continue;
+                }
+                Ok(GraphReply::Rejected { reason }) if reason.starts_with(BAD_JOB) => {
+                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
+                    last = format!("edge-cost {}: {reason}", ec.id);
+                    eprintln!("coordinator: mission {id}: {last}");
                     avoid.push(ec.id);
                     continue;
                 }
@@ -233,6 +241,12 @@ impl Coordinator {
                     last = format!("assigner {}: {reason}", asg.id);
                     eprintln!("coordinator: mission {id}: {last}; sending the graph inline");
                     inline = true;
+                }
+                Ok(AssignReply::Rejected { reason }) if reason.starts_with(BAD_JOB) => {
+                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
+                    last = format!("assigner {}: {reason}", asg.id);
+                    eprintln!("coordinator: mission {id}: {last}");
+                    avoid.push(asg.id);
                 }
                 Ok(AssignReply::Rejected { reason }) => {
                     return Err(StageError::Mission(format!("stage 2: {reason}")));

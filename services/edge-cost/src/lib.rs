@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use uavmp_bus::graph::{GraphHeader, GraphPublisher, edge_rows};
 use uavmp_bus::keys::Stage;
 use uavmp_bus::local::mission_hash;
+use uavmp_bus::msg::BAD_JOB;
 use uavmp_bus::{BusError, GraphDone, GraphJob, GraphReply, ZenohArgs, net};
 use uavmp_model::parse_mission;
 
@@ -71,7 +72,7 @@ pub fn run(id: &str, zenoh: &ZenohArgs, host: &str) -> Result<(), BusError> {
         |job: Result<GraphJob, String>| {
             let reply = match job {
                 Err(e) => GraphReply::Rejected {
-                    reason: format!("not a graph job: {e}"),
+                    reason: format!("{BAD_JOB}: not a graph job: {e}"),
                 },
                 Ok(job) => graph_job(&job, publisher.as_mut()),
             };

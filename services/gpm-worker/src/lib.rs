@@ -7,13 +7,12 @@ use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Duration;
 use uavmp_bus::local::{self, SeriesRef, TrajHeader, TrajPublisher};
-use uavmp_bus::{BusError, LegDone, LegJob, LegReply, ZenohArgs, decode, encode, keys, net};
+use uavmp_bus::{BusError, LegDone, LegJob, LegReply, ZenohArgs, keys, net};
 use uavmp_model::{Mission, parse_mission};
 use uavmp_paths::guess::GuessKind;
 use uavmp_pipeline::LegResult;
 use uavmp_pipeline::legs::Series;
 use uavmp_pipeline::{PlanOptions, plan_leg_edge, solve_planned_leg};
-use zenoh::Wait;
 
 pub struct Options {
     pub id: String,
@@ -121,68 +120,61 @@ pub fn run(opts: Options) -> Result<(), BusError> {
         }
     };
     let session = net::open_session(&opts.zenoh, Duration::from_secs(30))?;
-    // The queryable before the token: once the coordinator sees us, we can take a job.
-    let jobs = session
-        .declare_queryable(keys::worker_jobs(&opts.id))
-        .wait()
-        .map_err(BusError::zenoh)?;
-    let _token = session
-        .liveliness()
-        .declare_token(keys::worker(&opts.id))
-        .wait()
-        .map_err(BusError::zenoh)?;
-    println!("gpm-worker {} ready", opts.id);
     let mut cache = HashMap::new();
     let (mut solved, mut rejected) = (0u64, 0u64);
-    while let Ok(q) = jobs.recv() {
-        let reply = match decode::<LegJob>(&net::bytes_of(q.payload())) {
-            Err(e) => Err(format!("not a leg job: {e}")),
-            Ok(job) => {
-                println!(
-                    "gpm-worker {}: leg {} of {} (attempt {})",
-                    opts.id, job.leg, job.mission_id, job.attempt
-                );
-                let same_host = job.host == opts.host_id;
-                solve_job(&job, &mut cache).and_then(|leg| {
-                    done(
-                        &job,
-                        &opts.id,
-                        leg,
-                        publisher.as_ref().filter(|_| same_host),
-                    )
-                })
-            }
-        };
-        let reply = match reply {
-            Ok(d) => {
-                solved += 1;
-                println!(
-                    "gpm-worker {}: leg {} solved, trajectory via {}",
-                    opts.id,
-                    d.leg,
-                    if d.local { "iceoryx2" } else { "zenoh" }
-                );
-                LegReply::Done(d)
-            }
-            Err(reason) => {
-                rejected += 1;
-                eprintln!(
-                    "gpm-worker {}: rejected ({rejected} so far): {reason}",
-                    opts.id
-                );
-                LegReply::Rejected { reason }
-            }
-        };
-        let bytes = encode(&reply).map_err(BusError::from)?;
-        if let Err(e) = q.reply(q.key_expr().clone(), bytes).wait() {
-            eprintln!("gpm-worker {}: cannot reply: {e}", opts.id);
-        }
-        println!(
-            "gpm-worker {}: {solved} legs solved, {rejected} jobs rejected",
-            opts.id
-        );
-    }
-    Ok(())
+    // The queryable before the token (serve_jobs): once the coordinator sees us, we can take
+    // a job. A reply too large for the codec goes back as an error reply.
+    net::serve_jobs(
+        &session,
+        &keys::worker_jobs(&opts.id),
+        &keys::worker(&opts.id),
+        &format!("gpm-worker {} ready", opts.id),
+        |job: Result<LegJob, String>| {
+            let reply = match job {
+                Err(e) => Err(format!("not a leg job: {e}")),
+                Ok(job) => {
+                    println!(
+                        "gpm-worker {}: leg {} of {} (attempt {})",
+                        opts.id, job.leg, job.mission_id, job.attempt
+                    );
+                    let same_host = job.host == opts.host_id;
+                    solve_job(&job, &mut cache).and_then(|leg| {
+                        done(
+                            &job,
+                            &opts.id,
+                            leg,
+                            publisher.as_ref().filter(|_| same_host),
+                        )
+                    })
+                }
+            };
+            let reply = match reply {
+                Ok(d) => {
+                    solved += 1;
+                    println!(
+                        "gpm-worker {}: leg {} solved, trajectory via {}",
+                        opts.id,
+                        d.leg,
+                        if d.local { "iceoryx2" } else { "zenoh" }
+                    );
+                    LegReply::Done(d)
+                }
+                Err(reason) => {
+                    rejected += 1;
+                    eprintln!(
+                        "gpm-worker {}: rejected ({rejected} so far): {reason}",
+                        opts.id
+                    );
+                    LegReply::Rejected { reason }
+                }
+            };
+            println!(
+                "gpm-worker {}: {solved} legs solved, {rejected} jobs rejected",
+                opts.id
+            );
+            reply
+        },
+    )
 }
 
 #[cfg(test)]

@@ -179,6 +179,11 @@ pub struct AssignDone {
 /// not there (another host, a lost sample): the coordinator then sends the graph inline.
 pub const GRAPH_NOT_IN_SHARED_MEMORY: &str = "graph not in shared memory";
 
+/// How a stage process's rejection starts when the job, not its mission, is unusable: it
+/// does not decode (another version, garbage), its edge table or time limit is broken. The
+/// coordinator then counts it and tries another process instead of failing the mission.
+pub const BAD_JOB: &str = "bad job";
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum AssignReply {
     Done(AssignDone),
@@ -205,7 +210,8 @@ pub struct StatusReply {
 /// Published on `uavmp/missions/<id>/events` as JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
-    /// `accepted`, `planned`, `leg_done`, `redispatched`, `done` or `failed`.
+    /// `accepted`, `graph`, `waiting`, `planned`, `leg_done`, `redispatched`, `done` or
+    /// `failed` (docs/protocol.md).
     pub event: String,
     pub mission_id: String,
     pub legs_done: usize,

@@ -4,6 +4,26 @@
 
 use crate::net::{BusError, ZenohArgs};
 use std::path::PathBuf;
+use std::time::Duration;
+
+/// The longest time a command-line option may name: one week.
+pub const MAX_SECONDS: f64 = 7.0 * 86_400.0;
+
+/// A clap value parser for a time in seconds: a finite number in (0, one week].
+pub fn seconds(text: &str) -> Result<Duration, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| format!("{text:?} is not a number of seconds"))?;
+    if !(v > 0.0 && v <= MAX_SECONDS) {
+        return Err(format!(
+            "{text} s is outside (0, {MAX_SECONDS}] (seconds, at most a week)"
+        ));
+    }
+    Ok(Duration::from_secs_f64(v))
+}
 
 /// What a stage process does first: checks that its id and host id are single key chunks
 /// and removes the iceoryx2 resources that dead processes left behind.
@@ -83,5 +103,20 @@ impl ProcessArgs {
         let _ = rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads.max(1))
             .build_global();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seconds_takes_finite_positive_times_up_to_a_week() {
+        assert_eq!(seconds("30").unwrap(), Duration::from_secs(30));
+        assert_eq!(seconds("0.25").unwrap(), Duration::from_millis(250));
+        for bad in ["nan", "inf", "-1", "0", "1e20", "", "ten"] {
+            let e = seconds(bad).unwrap_err();
+            assert!(e.contains("second"), "{bad}: {e}");
+        }
     }
 }

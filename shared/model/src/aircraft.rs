@@ -234,10 +234,11 @@ pub fn aircraft_problems(a: &Aircraft) -> Vec<(&'static str, String)> {
         ("cl_alpha_per_rad", a.cl_alpha),
         ("thrust_max_n", a.thrust_max_n),
         ("speed_min_mps", a.speed_min_mps),
-        ("pitch_max_deg", a.pitch_max_rad),
-        ("roll_max_deg", a.roll_max_rad),
-        ("alpha_rate_max_deg_s", a.alpha_rate_max_rps),
-        ("roll_rate_max_deg_s", a.roll_rate_max_rps),
+        // Angles in the degrees their fields are written in.
+        ("pitch_max_deg", a.pitch_max_rad.to_degrees()),
+        ("roll_max_deg", a.roll_max_rad.to_degrees()),
+        ("alpha_rate_max_deg_s", a.alpha_rate_max_rps.to_degrees()),
+        ("roll_rate_max_deg_s", a.roll_rate_max_rps.to_degrees()),
         ("r_h_m", a.r_h_m),
         ("r_v_m", a.r_v_m),
     ];
@@ -245,7 +246,9 @@ pub fn aircraft_problems(a: &Aircraft) -> Vec<(&'static str, String)> {
         if !v.is_finite() {
             p.push((name, format!("{v} is not a finite number")));
         } else if v <= 0.0 {
-            p.push((name, format!("{v} must be positive")));
+            // Rounded so that a value in degrees reads as written (-60, not -59.99999999999999).
+            let shown = (v * 1e9).round() / 1e9;
+            p.push((name, format!("{shown} must be positive")));
         }
     }
     for (name, v) in [

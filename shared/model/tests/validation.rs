@@ -179,6 +179,18 @@ fn overrides_apply_and_are_checked() {
 }
 
 #[test]
+fn angle_problems_are_reported_in_degrees() {
+    assert_refused(
+        &with(|v| v["aircraft"] = serde_json::json!({"a": {"roll_max_deg": -60}})),
+        "aircraft.a.roll_max_deg: -60 must be positive",
+    );
+    assert_refused(
+        &with(|v| v["aircraft"] = serde_json::json!({"a": {"alpha_rate_max_deg_s": 0}})),
+        "aircraft.a.alpha_rate_max_deg_s: 0 must be positive",
+    );
+}
+
+#[test]
 fn path_requests_use_their_own_field_names() {
     let ok = r#"{"from": {"x_m": 0, "y_m": 0, "h_m": 4000, "speed_mps": 250, "course_deg": 0},
                  "to": {"x_m": 0, "y_m": 30000, "h_m": 4000, "speed_mps": 250, "course_deg": 0}}"#;

@@ -186,7 +186,8 @@ pub fn solve_leg_from(
     Ok(solve_leg_with(guess, from, to, obstacles, aircraft, opts))
 }
 
-/// Solves one leg from a guess already built; `solve_ms` times the GPM solve alone.
+/// Solves one leg from a guess already built; `solve_ms` times the GPM solve with its
+/// verification and any mesh refinement (not the guess).
 pub fn solve_leg_with(
     guess: TimedGuess,
     from: &StateRad,
