@@ -35,10 +35,13 @@ pub enum ExperimentCmd {
     },
 }
 
-/// A progress bar on stderr: done/total, rate and time left.
+/// A progress bar on stderr: done/total, rate and time left. The rate counts only what this
+/// run did: the first call's `done` (samples resumed from an earlier run) is the baseline.
 fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
     let start = Instant::now();
+    let baseline = std::sync::OnceLock::new();
     move |done: usize, total: usize| {
+        let base = *baseline.get_or_init(|| done);
         let width = 30;
         let filled = if total == 0 {
             width
@@ -46,8 +49,8 @@ fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
             done * width / total
         };
         let el = start.elapsed().as_secs_f64();
-        let eta = if done > 0 {
-            el / done as f64 * (total - done) as f64
+        let eta = if done > base {
+            el / (done - base) as f64 * (total - done) as f64
         } else {
             f64::NAN
         };

@@ -241,6 +241,7 @@ pub fn run_random(
     let finished = std::sync::atomic::AtomicUsize::new(done.len());
     let leg_opts = LegOptions::default();
     let write_err: Mutex<Option<ExperimentError>> = Mutex::new(None);
+    progress(done.len(), total);
     jobs.par_iter().for_each(|(id, leg, g)| {
         let s = run_sample(leg, *id, *g, &ac, &leg_opts);
         let mut f = file.lock().expect("no panics while holding the file");

@@ -1,23 +1,49 @@
-//! SQP trace of one of the article's legs from one initial guess, for profiling stage 3:
-//! `cargo run --release -p uavmp-pipeline --example leg_trace -- LEG GUESS` (LEG = 0..7 in
-//! the order of `uavmp plan`, GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and
-//! the totals.
+//! SQP trace of one leg from one initial guess, for profiling stage 3:
+//! `cargo run --release -p uavmp-pipeline --example leg_trace -- LEG GUESS` (LEG = 0..7, the
+//! article's legs in the order of `uavmp plan`, or CLASS:K, leg K of a class of the random
+//! study, e.g. BAWO:75; GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
+//! totals.
 
 use uavmp_gpm::LegOptions;
+use uavmp_model::Aircraft;
 use uavmp_model::{PAPER_MISSION_JSON, parse_mission};
+use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::GuessKind;
+use uavmp_paths::guess::build;
 use uavmp_paths::mission_graph;
 use uavmp_pipeline::assignment::{CostTable, assign};
-use uavmp_pipeline::legs::solve_leg_from;
+use uavmp_pipeline::legs::{LegOutput, solve_leg_from, solve_leg_with};
 use uavmp_pipeline::plan::legs_of;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let leg: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let which = args.get(1).map_or("0", String::as_str);
     let kind = args
         .get(2)
         .and_then(|s| GuessKind::parse(s))
         .unwrap_or(GuessKind::Ci);
+    let mut opts = LegOptions::default();
+    opts.sqp.verbose = true;
+    let ac = Aircraft::default();
+    // CLASS:K — the random study's leg K of that class (seed 1, as `uavmp experiment random`).
+    if let Some((class, k)) = which.split_once(':') {
+        let class = LegClass::ALL
+            .into_iter()
+            .find(|c| c.name().eq_ignore_ascii_case(class));
+        let (Some(class), Ok(k)) = (class, k.parse::<usize>()) else {
+            eprintln!("{which}: expected CLASS:K with CLASS one of BANO OONO TONO BAWO OOWO TOWO");
+            std::process::exit(2);
+        };
+        let Some(leg) = random_legs(class, k + 1, 1, &ac).pop() else {
+            eprintln!("{which}: the class gave fewer than {} legs", k + 1);
+            std::process::exit(2);
+        };
+        let guess = build(kind, &leg.from, &leg.to, &leg.obstacles, &ac, None).expect("guess");
+        let run = solve_leg_with(guess, &leg.from, &leg.to, &leg.obstacles, &ac, &opts);
+        report(which, kind, &run.output());
+        return;
+    }
+    let leg: usize = which.parse().unwrap_or(0);
     let m = parse_mission("paper", PAPER_MISSION_JSON).expect("embedded mission parses");
     let edges = mission_graph(&m);
     let a = assign(&m, &CostTable::new(&edges), 1.0, 1).expect("assignment");
@@ -30,8 +56,6 @@ fn main() {
         .iter()
         .find(|e| e.spec.from == from && e.spec.to == to)
         .expect("edge of the leg");
-    let mut opts = LegOptions::default();
-    opts.sqp.verbose = true;
     let run = solve_leg_from(
         kind,
         &e.spec.from_state,
@@ -42,9 +66,12 @@ fn main() {
         &opts,
     )
     .expect("guess");
-    let out = run.output();
+    report(&format!("UAV{uav} {from}→{to}"), kind, &run.output());
+}
+
+fn report(leg: &str, kind: GuessKind, out: &LegOutput) {
     println!(
-        "UAV{uav} {from}→{to} from {}: {} t_f {:.3} s, {} QPs, {:.0} ms, end error {:.2} m",
+        "{leg} from {}: {} t_f {:.3} s, {} QPs, {:.0} ms, end error {:.2} m",
         kind.name(),
         out.status,
         out.t_f_s,
@@ -52,4 +79,7 @@ fn main() {
         out.solve_ms,
         out.verification.final_position_error_m
     );
+    if let Some(r) = &out.reason {
+        println!("  {r}");
+    }
 }
