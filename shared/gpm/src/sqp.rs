@@ -806,6 +806,25 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             stats.elastic_qps += 1;
             stats.ipm_iterations += r.iterations;
             elastic = true;
+            if !qp_ok(r.status) && stats.qps < s.max_qps && s_used.hessian_reg == s.hessian_reg {
+                // The elastic QP cannot be infeasible, so its failure is numerical: once more
+                // with 100× the regularisation before giving up.
+                s_used.hessian_reg = s.hessian_reg * 100.0;
+                let (eqp, _) = tr.build_qp(&it, &lins, &res, &s_used, true);
+                let mut none = None;
+                r = solve_qp(
+                    &eqp,
+                    &mut none,
+                    s.qp_tol,
+                    s.qp_equilibrate,
+                    false,
+                    &mut stats.qp_rebuilds,
+                );
+                stats.qps += 1;
+                stats.elastic_qps += 1;
+                stats.regularised_retries += 1;
+                stats.ipm_iterations += r.iterations;
+            }
         }
         let qp_ms = tq.elapsed().as_secs_f64() * 1e3;
         stats.qp_time_s += qp_ms * 1e-3;
