@@ -43,11 +43,7 @@ fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
     move |done: usize, total: usize| {
         let base = *baseline.get_or_init(|| done);
         let width = 30;
-        let filled = if total == 0 {
-            width
-        } else {
-            done * width / total
-        };
+        let filled = (done * width).checked_div(total).unwrap_or(width);
         let el = start.elapsed().as_secs_f64();
         let eta = if done > base {
             el / (done - base) as f64 * (total - done) as f64
