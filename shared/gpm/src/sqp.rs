@@ -765,8 +765,30 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         };
         stats.qps += 1;
         stats.ipm_iterations += r.iterations;
+        // Retries, each on a QP built afresh (no factorisation reuse): a numerical failure
+        // (not an infeasibility certificate) once more with 100× the regularisation, then
+        // elastic mode; the elastic QP cannot be infeasible, so if it fails it is retried
+        // with 100× the regularisation too, unless that was already in use.
+        let fresh = |settings: &SqpSettings, elastic: bool, stats: &mut SolveStats| {
+            let (q, _) = tr.build_qp(&it, &lins, &res, settings, elastic);
+            let r = solve_qp(
+                &q,
+                &mut None,
+                s.qp_tol,
+                s.qp_equilibrate,
+                false,
+                &mut stats.qp_rebuilds,
+            );
+            stats.qps += 1;
+            stats.ipm_iterations += r.iterations;
+            r
+        };
+        let regularised = || SqpSettings {
+            hessian_reg: s.hessian_reg * 100.0,
+            ..s.clone()
+        };
         let mut elastic = false;
-        let mut s_used = s.clone();
+        let mut more_reg: Option<SqpSettings> = None;
         if !qp_ok(r.status)
             && !matches!(
                 r.status,
@@ -774,56 +796,18 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             )
             && stats.qps < s.max_qps
         {
-            // A numerical failure (not an infeasibility certificate): retry once from a
-            // fresh factorisation with more regularisation before going elastic.
-            s_used.hessian_reg = s.hessian_reg * 100.0;
-            let (rqp, _) = tr.build_qp(&it, &lins, &res, &s_used, false);
-            let mut none = None;
-            r = solve_qp(
-                &rqp,
-                &mut none,
-                s.qp_tol,
-                s.qp_equilibrate,
-                false,
-                &mut stats.qp_rebuilds,
-            );
-            stats.qps += 1;
+            let reg = more_reg.insert(regularised());
+            r = fresh(reg, false, &mut stats);
             stats.regularised_retries += 1;
-            stats.ipm_iterations += r.iterations;
         }
         if !qp_ok(r.status) && stats.qps < s.max_qps {
-            let (eqp, _) = tr.build_qp(&it, &lins, &res, &s_used, true);
-            let mut none = None;
-            r = solve_qp(
-                &eqp,
-                &mut none,
-                s.qp_tol,
-                s.qp_equilibrate,
-                false,
-                &mut stats.qp_rebuilds,
-            );
-            stats.qps += 1;
+            r = fresh(more_reg.as_ref().unwrap_or(s), true, &mut stats);
             stats.elastic_qps += 1;
-            stats.ipm_iterations += r.iterations;
             elastic = true;
-            if !qp_ok(r.status) && stats.qps < s.max_qps && s_used.hessian_reg == s.hessian_reg {
-                // The elastic QP cannot be infeasible, so its failure is numerical: once more
-                // with 100× the regularisation before giving up.
-                s_used.hessian_reg = s.hessian_reg * 100.0;
-                let (eqp, _) = tr.build_qp(&it, &lins, &res, &s_used, true);
-                let mut none = None;
-                r = solve_qp(
-                    &eqp,
-                    &mut none,
-                    s.qp_tol,
-                    s.qp_equilibrate,
-                    false,
-                    &mut stats.qp_rebuilds,
-                );
-                stats.qps += 1;
+            if !qp_ok(r.status) && stats.qps < s.max_qps && more_reg.is_none() {
+                r = fresh(&regularised(), true, &mut stats);
                 stats.elastic_qps += 1;
                 stats.regularised_retries += 1;
-                stats.ipm_iterations += r.iterations;
             }
         }
         let qp_ms = tq.elapsed().as_secs_f64() * 1e3;
