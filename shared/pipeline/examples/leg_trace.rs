@@ -9,10 +9,9 @@ use uavmp_model::Aircraft;
 use uavmp_model::{PAPER_MISSION_JSON, parse_mission};
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::GuessKind;
-use uavmp_paths::guess::build;
 use uavmp_paths::mission_graph;
 use uavmp_pipeline::assignment::{CostTable, assign};
-use uavmp_pipeline::legs::{LegOutput, solve_leg_from, solve_leg_with};
+use uavmp_pipeline::legs::{LegOutput, solve_leg_from};
 use uavmp_pipeline::plan::legs_of;
 
 fn main() {
@@ -38,8 +37,9 @@ fn main() {
             eprintln!("{which}: the class gave fewer than {} legs", k + 1);
             std::process::exit(2);
         };
-        let guess = build(kind, &leg.from, &leg.to, &leg.obstacles, &ac, None).expect("guess");
-        let run = solve_leg_with(guess, &leg.from, &leg.to, &leg.obstacles, &ac, &opts);
+        // The CBC path planned afresh (None), as the study does.
+        let run = solve_leg_from(kind, &leg.from, &leg.to, &leg.obstacles, &ac, None, &opts)
+            .expect("guess");
         report(which, kind, &run.output());
         return;
     }

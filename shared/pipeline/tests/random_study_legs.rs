@@ -7,23 +7,25 @@
 use uavmp_gpm::LegOptions;
 use uavmp_model::Aircraft;
 use uavmp_paths::classes::{LegClass, random_legs};
-use uavmp_paths::guess::{GuessKind, build};
-use uavmp_pipeline::legs::solve_leg_with;
+use uavmp_paths::guess::GuessKind;
+use uavmp_pipeline::legs::solve_leg_from;
 
 fn solve(class: LegClass, k: usize) -> (String, f64, f64) {
     let ac = Aircraft::default();
     let leg = random_legs(class, k + 1, 1, &ac)
         .pop()
         .expect("leg k of the class");
-    let guess = build(GuessKind::Ci, &leg.from, &leg.to, &leg.obstacles, &ac, None).unwrap();
-    let run = solve_leg_with(
-        guess,
+    // The CBC path planned afresh (None), as the study does.
+    let run = solve_leg_from(
+        GuessKind::Ci,
         &leg.from,
         &leg.to,
         &leg.obstacles,
         &ac,
+        None,
         &LegOptions::default(),
-    );
+    )
+    .unwrap();
     let out = run.output();
     (
         out.status.to_string(),
