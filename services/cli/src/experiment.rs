@@ -35,18 +35,19 @@ pub enum ExperimentCmd {
     },
 }
 
-/// A progress bar on stderr: done/total, rate and time left. The rate counts only what this
-/// run did: the first call's `done` (samples resumed from an earlier run) is the baseline.
+/// A progress bar on stderr: done/total, time elapsed and time left. The rate is measured
+/// from the first call (its time and its `done`, which counts samples resumed from an
+/// earlier run), so resumed work does not make the rest look fast.
 fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
     let start = Instant::now();
-    let baseline = std::sync::OnceLock::new();
+    let first = std::sync::OnceLock::new();
     move |done: usize, total: usize| {
-        let base = *baseline.get_or_init(|| done);
+        let (t0, base) = *first.get_or_init(|| (Instant::now(), done));
         let width = 30;
         let filled = (done * width).checked_div(total).unwrap_or(width);
         let el = start.elapsed().as_secs_f64();
         let eta = if done > base {
-            el / (done - base) as f64 * (total - done) as f64
+            t0.elapsed().as_secs_f64() / (done - base) as f64 * (total - done) as f64
         } else {
             f64::NAN
         };
