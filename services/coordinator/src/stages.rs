@@ -145,6 +145,14 @@ impl Coordinator {
         })
     }
 
+    /// A stage process answered garbage, for another job, or rejected the job itself: counted
+    /// with the other rejected internal messages and logged; returns the message.
+    fn bad_answer(&self, id: &str, why: String) -> String {
+        self.rejected_internal.fetch_add(1, Ordering::Relaxed);
+        eprintln!("coordinator: mission {id}: {why}");
+        why
+    }
+
     /// Stages 1 and 2 of mission `id`.
     pub(crate) fn stages_1_2(
         &self,
@@ -173,15 +181,13 @@ impl Coordinator {
             let g: GraphDone = match self.ask(&Stage::EdgeCost.jobs(&ec.id), &job, GRAPH_TIMEOUT) {
                 Ok(GraphReply::Done(g)) if g.mission_id == id && g.attempt == attempt => g,
                 Ok(GraphReply::Done(_)) => {
-                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
-                    last = format!("edge-cost {} answered for another job", ec.id);
+                    last = self
+                        .bad_answer(id, format!("edge-cost {} answered for another job", ec.id));
                     avoid.push(ec.id);
                     continue;
                 }
                 Ok(GraphReply::Rejected { reason }) if reason.starts_with(BAD_JOB) => {
-                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
-                    last = format!("edge-cost {}: {reason}", ec.id);
-                    eprintln!("coordinator: mission {id}: {last}");
+                    last = self.bad_answer(id, format!("edge-cost {}: {reason}", ec.id));
                     avoid.push(ec.id);
                     continue;
                 }
@@ -223,16 +229,15 @@ impl Coordinator {
                     match Self::check_assignment(m, a, &g) {
                         Ok(head) => return Ok(head),
                         Err(e) => {
-                            self.rejected_internal.fetch_add(1, Ordering::Relaxed);
-                            last = format!("assigner {}: garbage: {e}", asg.id);
-                            eprintln!("coordinator: mission {id}: {last}");
+                            last =
+                                self.bad_answer(id, format!("assigner {}: garbage: {e}", asg.id));
                             avoid.push(asg.id);
                         }
                     }
                 }
                 Ok(AssignReply::Done(_)) => {
-                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
-                    last = format!("assigner {} answered for another job", asg.id);
+                    last = self
+                        .bad_answer(id, format!("assigner {} answered for another job", asg.id));
                     avoid.push(asg.id);
                 }
                 Ok(AssignReply::Rejected { reason })
@@ -243,9 +248,7 @@ impl Coordinator {
                     inline = true;
                 }
                 Ok(AssignReply::Rejected { reason }) if reason.starts_with(BAD_JOB) => {
-                    self.rejected_internal.fetch_add(1, Ordering::Relaxed);
-                    last = format!("assigner {}: {reason}", asg.id);
-                    eprintln!("coordinator: mission {id}: {last}");
+                    last = self.bad_answer(id, format!("assigner {}: {reason}", asg.id));
                     avoid.push(asg.id);
                 }
                 Ok(AssignReply::Rejected { reason }) => {
