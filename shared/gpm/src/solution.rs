@@ -83,7 +83,16 @@ impl GpmSolution {
     /// Samples at most `dt_max` apart, both ends included, uniformly spaced.
     pub fn resample(&self, dt_max: f64) -> Trajectory {
         let k = (self.t_f / dt_max).ceil().max(1.0) as usize;
-        let t: Vec<f64> = (0..=k).map(|i| self.t_f * i as f64 / k as f64).collect();
+        // The last sample at t_f exactly: t_f·k/k can round away from it.
+        let t: Vec<f64> = (0..=k)
+            .map(|i| {
+                if i == k {
+                    self.t_f
+                } else {
+                    self.t_f * i as f64 / k as f64
+                }
+            })
+            .collect();
         Trajectory {
             x: t.iter().map(|&ti| self.state_at(ti)).collect(),
             u: t.iter().map(|&ti| self.control_at(ti)).collect(),
