@@ -240,6 +240,13 @@ pub fn straight_line_guess(start: &StateRad, end: &StateRad, end_course: f64) ->
 /// 14.5 m to 4.8 m. The throttle is not penalised.
 pub const LEG_CONTROL_PENALTY: [f64; 3] = [1e-2, 1e-2, 0.0];
 
+/// Longest interval (s) of the coarse mesh a leg is solved on first (`LegOptions::
+/// coarse_start_interval_s`). On 128 legs from CI (docs/benchmarks.md) it cut the median
+/// solve from 1014 to 630 ms; the optimum moved by more than 0.05 s on 28 legs, 26 of them
+/// to a shorter t_f. 40 s and 60 s were faster on some classes but moved more legs to
+/// worse optima (9 and 13) and left end errors up to 11.8 / 12.6 m.
+pub const COARSE_START_S: f64 = 30.0;
+
 /// End error (m) above which a converged leg is refined (the target is ≤ 12 m).
 pub const REFINE_ABOVE_M: f64 = 8.0;
 
@@ -255,7 +262,8 @@ pub struct LegOptions {
     pub duration_margin: f64,
     pub obstacle_margin_m: f64,
     /// Solve first on a coarse mesh (intervals at most this long, same points per interval)
-    /// and start the real mesh from that solution instead of the guess; None: off.
+    /// and start the real mesh from that solution instead of the guess (from the guess
+    /// if the coarse solve does not converge); None: off. Default `COARSE_START_S`.
     pub coarse_start_interval_s: Option<f64>,
     /// Mesh refinement: a converged leg whose independently integrated end point misses
     /// the target by more than this (m) is solved again on a mesh with 1.5× the intervals,
@@ -274,7 +282,7 @@ impl Default for LegOptions {
             min_intervals: 4,
             duration_margin: 1.1,
             obstacle_margin_m: 50.0,
-            coarse_start_interval_s: None,
+            coarse_start_interval_s: Some(COARSE_START_S),
             refine_above_m: Some(REFINE_ABOVE_M),
             sqp: SqpSettings {
                 control_penalty: LEG_CONTROL_PENALTY.to_vec(),

@@ -7,7 +7,10 @@
 //! = "paper" or "random" one part, `GUESS_BENCH_KINDS` = "ci,cr" (say) the guesses,
 //! `GUESS_BENCH_MARGIN` the mesh's duration margin (`LegOptions::duration_margin`),
 //! `GUESS_BENCH_N` the LG points per interval, `GUESS_BENCH_MAX_INTERVAL` the longest
-//! interval (s), `GUESS_BENCH_NO_REFINE=1` switches the mesh refinement off.
+//! interval (s), `GUESS_BENCH_NO_REFINE=1` switches the mesh refinement off,
+//! `GUESS_BENCH_COARSE` = h (s) sets `LegOptions::coarse_start_interval_s` (0: off), and
+//! `GUESS_BENCH_CSV` = a path writes every solve as a CSV row there, to compare runs leg by
+//! leg.
 
 use std::collections::BTreeMap;
 use uavmp_gpm::LegOptions;
@@ -65,6 +68,12 @@ fn main() {
         .and_then(|v| v.parse().ok())
     {
         opts.max_interval_s = h;
+    }
+    if let Some(h) = std::env::var("GUESS_BENCH_COARSE")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        opts.coarse_start_interval_s = (h > 0.0).then_some(h);
     }
     let kinds: Vec<GuessKind> = match std::env::var("GUESS_BENCH_KINDS") {
         Ok(list) => list.split(',').filter_map(GuessKind::parse).collect(),
@@ -165,6 +174,22 @@ fn main() {
             }
         }
         eprintln!();
+    }
+    if let Ok(path) = std::env::var("GUESS_BENCH_CSV") {
+        let mut csv = String::from("leg,class,guess,converged,t_f_s,qps,solve_ms,end_error_m\n");
+        for (id, r) in &rows {
+            csv.push_str(&format!(
+                "{id},{},{},{},{:.6},{},{:.1},{:.3}\n",
+                r.class,
+                r.kind.name(),
+                r.converged,
+                r.t_f,
+                r.qps,
+                r.ms,
+                r.err_m
+            ));
+        }
+        std::fs::write(&path, csv).expect("GUESS_BENCH_CSV is writable");
     }
     // Best optimum per leg over the guesses that converged.
     let mut best: BTreeMap<usize, f64> = BTreeMap::new();

@@ -23,6 +23,12 @@ fn main() {
         .unwrap_or(GuessKind::Ci);
     let mut opts = LegOptions::default();
     opts.sqp.verbose = true;
+    if let Some(h) = std::env::var("GPM_COARSE")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        opts.coarse_start_interval_s = (h > 0.0).then_some(h);
+    }
     let ac = Aircraft::default();
     // CLASS:K — the random study's leg K of that class (seed 1, as `uavmp experiment random`).
     if let Some((class, k)) = which.split_once(':') {
