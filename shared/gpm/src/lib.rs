@@ -5,8 +5,8 @@
 // Index loops mirror the formulas (D_kl X_l,i, Σ_k w_k f_k) and read better than iterator zips.
 #![allow(clippy::needless_range_loop)]
 
+mod active_set;
 pub mod eigen;
-mod eqp;
 pub mod lg;
 pub mod problem;
 pub mod solution;

@@ -1,6 +1,7 @@
 //! SQP for the GPM NLP over Clarabel QPs, following GPM-NOTES' recipe: exact Jacobian, exact
 //! Lagrangian Hessian made PSD per node block, filter line search (Wächter & Biegler 2006,
-//! simplified), elastic mode for infeasible linearisations, a trust bound on t_f.
+//! simplified), elastic mode for infeasible linearisations, a trust bound on t_f. Each QP
+//! goes first to the warm-started dual active-set method (src/active_set.rs), then to Clarabel.
 
 use crate::problem::OcpProblem;
 use crate::solution::{GpmSolution, IntervalSolution};
@@ -47,8 +48,9 @@ pub struct SqpSettings {
     pub least_squares_multiplier_start: bool,
     /// ε_i of [`Transcription::set_control_penalty`] per control (empty: none).
     pub control_penalty: Vec<f64>,
-    /// Try each QP first on the previous QP's active set (one KKT factorisation, accepted
-    /// only if it solves the full QP), falling back to Clarabel.
+    /// Solve each QP first by the dual active-set method warm-started from the previous QP's
+    /// active set (src/active_set.rs; accepted only if it solves the full QP), falling back to
+    /// Clarabel.
     pub active_set_qps: bool,
     pub verbose: bool,
 }
@@ -100,8 +102,8 @@ pub struct SolveStats {
     pub line_search_failures: usize,
     pub ipm_iterations: usize,
     pub qp_rebuilds: usize,
-    /// QPs solved on the previous QP's active set by one KKT factorisation (accepted because
-    /// they satisfied the full QP's optimality conditions), and attempts that did not.
+    /// QPs solved by the warm-started dual active-set method (accepted because they
+    /// satisfied the full QP's optimality conditions), and attempts that were not.
     pub active_set_qps: usize,
     pub active_set_rejections: usize,
     /// QPs of the coarse-mesh start (`LegOptions::coarse_start_interval_s`), included in
@@ -703,7 +705,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             && stats.qps == 0
             && it.y.iter().all(|v| *v == 0.0)
         {
-            let view = crate::eqp::QpView {
+            let view = crate::active_set::QpView {
                 nvar: qp.nvar,
                 p: (&qp.p.r, &qp.p.c, &qp.p.v),
                 q: &qp.q,
@@ -712,7 +714,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
                 m_eq: qp.m_eq,
                 m_in: qp.m_in,
             };
-            if let Some(z) = crate::eqp::least_squares_duals(&view) {
+            if let Some(z) = crate::active_set::least_squares_duals(&view) {
                 take_duals(&mut it, &z, &path_rows, qp.m_eq, 1.0);
                 if it.y.iter().any(|v| *v != 0.0) {
                     stats.qps += 1;
@@ -722,7 +724,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             }
         }
         let tq = Instant::now();
-        let mut eqp_result = None;
+        let mut warm_result = None;
         let ids = tr.ineq_ids(&path_rows);
         if s.active_set_qps
             && let Some(set) = &active
@@ -730,7 +732,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         {
             let act: Vec<bool> = ids.iter().map(|id| set.contains(id)).collect();
             let act = &act;
-            let view = crate::eqp::QpView {
+            let view = crate::active_set::QpView {
                 nvar: qp.nvar,
                 p: (&qp.p.r, &qp.p.c, &qp.p.v),
                 q: &qp.q,
@@ -739,20 +741,20 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
                 m_eq: qp.m_eq,
                 m_in: qp.m_in,
             };
-            eqp_result = crate::eqp::solve_on_active_set(&view, act).map(|e| QpResult {
+            warm_result = crate::active_set::solve_warm(&view, act).map(|e| QpResult {
                 status: SolverStatus::Solved,
                 x: e.x,
                 z: e.z,
                 s: e.s,
                 iterations: 0,
             });
-            if eqp_result.is_some() {
+            if warm_result.is_some() {
                 stats.active_set_qps += 1;
             } else {
                 stats.active_set_rejections += 1;
             }
         }
-        let mut r = match eqp_result {
+        let mut r = match warm_result {
             Some(r) => r,
             None => solve_qp(
                 &qp,
@@ -813,7 +815,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         let qp_ms = tq.elapsed().as_secs_f64() * 1e3;
         stats.qp_time_s += qp_ms * 1e-3;
         active = if qp_ok(r.status) && !elastic && ids.len() == qp.m_in {
-            let act = crate::eqp::active_from(&r.z[qp.m_eq..], &r.s[qp.m_eq..]);
+            let act = crate::active_set::active_from(&r.z[qp.m_eq..], &r.s[qp.m_eq..]);
             Some(
                 ids.iter()
                     .zip(&act)

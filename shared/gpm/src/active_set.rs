@@ -31,7 +31,7 @@ pub(crate) struct QpView<'a> {
 
 /// Primal step and the full dual vector (equality rows, then inequality rows; 0 where
 /// inactive), in Clarabel's convention PΔ + q + Aᵀz = 0.
-pub(crate) struct EqpSolution {
+pub(crate) struct WarmSolution {
     pub x: Vec<f64>,
     pub z: Vec<f64>,
     /// Slacks b − AΔ of all rows (0 on the equality rows).
@@ -56,8 +56,8 @@ const MAX_START_DEFECTS: usize = 200;
 const MAX_SCHUR: usize = 60;
 
 fn diag(msg: &str) {
-    if std::env::var("GPM_EQP_VERBOSE").is_ok() {
-        eprintln!("    eqp: {msg}");
+    if std::env::var("GPM_AS_VERBOSE").is_ok() {
+        eprintln!("    active set: {msg}");
     }
 }
 
@@ -514,7 +514,7 @@ fn dense_solve(mut a: Vec<f64>, b: &mut [f64], k: usize) -> Option<Vec<f64>> {
 
 /// Solves the QP from the active-set guess `active` (length m_in), or returns None when the
 /// dual method gives up or its result fails the acceptance test.
-pub(crate) fn solve_on_active_set(qp: &QpView, active: &[bool]) -> Option<EqpSolution> {
+pub(crate) fn solve_warm(qp: &QpView, active: &[bool]) -> Option<WarmSolution> {
     let m = qp.m_eq + qp.m_in;
     let rows = Rows::new(qp);
     let tol = |r: usize| FEAS_TOL * (1.0 + qp.b[r].abs());
@@ -613,7 +613,7 @@ pub(crate) fn solve_on_active_set(qp: &QpView, active: &[bool]) -> Option<EqpSol
     }
     let (x, mut z) = ws.refined_solution()?;
     diag(&format!("dual active set: {changes} changes"));
-    accept(qp, &rows, &ws.in_set, x, &mut z).map(|(x, s)| EqpSolution { x, z, s })
+    accept(qp, &rows, &ws.in_set, x, &mut z).map(|(x, s)| WarmSolution { x, z, s })
 }
 
 /// The acceptance test: the full QP's KKT conditions at (x, z) with working set `in_set`.
@@ -850,7 +850,7 @@ mod tests {
             }
             for warm in [act.clone(), vec![false; c.m_in], flipped] {
                 tries += 1;
-                let Some(sol) = solve_on_active_set(&c.view(), &warm) else {
+                let Some(sol) = solve_warm(&c.view(), &warm) else {
                     continue;
                 };
                 solved += 1;
