@@ -34,7 +34,7 @@ pub(crate) struct QpView<'a> {
 pub(crate) struct WarmSolution {
     pub x: Vec<f64>,
     pub z: Vec<f64>,
-    /// Slacks b − AΔ of all rows (0 on the equality rows).
+    /// Slacks b − AΔ of the rows outside the working set (0 on equality and working rows).
     pub s: Vec<f64>,
 }
 
@@ -59,6 +59,14 @@ fn diag(msg: &str) {
     if std::env::var("GPM_AS_VERBOSE").is_ok() {
         eprintln!("    active set: {msg}");
     }
+}
+
+/// `v`, or None with the reason in the verbose trace.
+fn or_say<T>(v: Option<T>, why: &str) -> Option<T> {
+    if v.is_none() {
+        diag(why);
+    }
+    v
 }
 
 fn norm_inf(v: &[f64]) -> f64 {
@@ -519,9 +527,12 @@ pub(crate) fn solve_warm(qp: &QpView, active: &[bool]) -> Option<WarmSolution> {
     let rows = Rows::new(qp);
     let tol = |r: usize| FEAS_TOL * (1.0 + qp.b[r].abs());
     let in_set: Vec<bool> = (0..m).map(|r| r < qp.m_eq || active[r - qp.m_eq]).collect();
-    let mut ws = WorkingSet::new(qp, &rows, in_set)?;
+    let mut ws = or_say(
+        WorkingSet::new(qp, &rows, in_set),
+        "warm start not factorised",
+    )?;
     let mut changes = 0usize;
-    let (mut x, mut z) = ws.solution()?;
+    let (mut x, mut z) = or_say(ws.solution(), "warm start not solved")?;
     let violated = (qp.m_eq..m)
         .filter(|&r| !ws.in_set[r] && rows.dot(r, &x) - qp.b[r] > tol(r))
         .count();
@@ -546,19 +557,16 @@ pub(crate) fn solve_warm(qp: &QpView, active: &[bool]) -> Option<WarmSolution> {
         }
         ws.drop_row(r);
         changes += 1;
-        (x, z) = ws.solution()?;
+        if ws.changes.len() > MAX_SCHUR {
+            ws = refactorised(ws)?;
+        }
+        (x, z) = or_say(ws.solution(), "singular Schur complement")?;
     }
     // Goldfarb–Idnani: add the most violated row; partial steps drop blocking rows.
     loop {
         if ws.changes.len() > MAX_SCHUR {
-            // The working set is independent, so its factorisation needs no pivot fixed;
-            // if one is, the set is numerically dependent and the result not trustworthy.
-            ws = WorkingSet::new(qp, &rows, ws.in_set.clone())?;
-            if ws.kkt.f.regularize_count() > 0 {
-                diag("working set numerically dependent");
-                return None;
-            }
-            (x, z) = ws.solution()?;
+            ws = refactorised(ws)?;
+            (x, z) = or_say(ws.solution(), "refactorised working set not solved")?;
         }
         let pick = (qp.m_eq..m)
             .filter(|&r| !ws.in_set[r])
@@ -566,23 +574,30 @@ pub(crate) fn solve_warm(qp: &QpView, active: &[bool]) -> Option<WarmSolution> {
             .filter(|&(r, v)| v * rows.norm(r) > tol(r))
             .max_by(|a, b| a.1.total_cmp(&b.1));
         let Some((p, _)) = pick else { break };
-        let kinv_ap = ws.kinv_row(p);
+        let mut kinv_ap = ws.kinv_row(p);
         loop {
             if changes >= MAX_CHANGES {
                 diag(&format!("more than {MAX_CHANGES} working-set changes"));
                 return None;
             }
-            let (dx, dz) = ws.direction(&kinv_ap)?;
+            if ws.changes.len() > MAX_SCHUR {
+                ws = refactorised(ws)?;
+                kinv_ap = ws.kinv_row(p);
+            }
+            let (dx, dz) = or_say(ws.direction(&kinv_ap), "singular Schur complement")?;
             let curvature = -rows.dot(p, &dx);
             let viol = rows.dot(p, &x) - qp.b[p];
-            let dependent = curvature <= 1e-14 * (1.0 + norm_inf(&dz)) * rows.norm(p).powi(2);
+            // A row in the span of the working rows has dx = 0 exactly; through the
+            // regularised factor (−δ on the multiplier block) dx is O(δ‖dz‖).
+            let dependent = norm_inf(&dx) <= 100.0 * DUAL_REG * norm_inf(&dz).max(1.0);
             let t_full = if dependent {
                 f64::INFINITY
             } else {
                 viol / curvature
             };
+            let dz_floor = -1e-12 * norm_inf(&dz);
             let block = (qp.m_eq..m)
-                .filter(|&r| ws.in_set[r] && dz[r] < 0.0)
+                .filter(|&r| ws.in_set[r] && dz[r] < dz_floor)
                 .map(|r| (r, z[r].max(0.0) / -dz[r]))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let t_part = block.map_or(f64::INFINITY, |b| b.1);
@@ -609,11 +624,27 @@ pub(crate) fn solve_warm(qp: &QpView, active: &[bool]) -> Option<WarmSolution> {
                 break;
             }
         }
-        (x, z) = ws.solution()?;
+        (x, z) = or_say(ws.solution(), "singular Schur complement")?;
     }
-    let (x, mut z) = ws.refined_solution()?;
-    diag(&format!("dual active set: {changes} changes"));
-    accept(qp, &rows, &ws.in_set, x, &mut z).map(|(x, s)| WarmSolution { x, z, s })
+    let (x, mut z) = or_say(ws.refined_solution(), "final working set not solved")?;
+    let (x, s) = accept(qp, &rows, &ws.in_set, x, &mut z)?;
+    diag(&format!("solved with {changes} working-set changes"));
+    Some(WarmSolution { x, z, s })
+}
+
+/// The working set factorised afresh (the Schur complement emptied). If QDLDL had to fix
+/// a pivot, the factor is not trusted (seen when the set drifted far from the warm start:
+/// wrong inertia, non-finite solutions) and None is returned.
+fn refactorised(ws: WorkingSet) -> Option<WorkingSet> {
+    let fresh = or_say(
+        WorkingSet::new(ws.qp, ws.rows, ws.in_set.clone()),
+        "refactorisation failed",
+    )?;
+    if fresh.kkt.f.regularize_count() > 0 {
+        diag("refactorised working set needed pivots fixed");
+        return None;
+    }
+    Some(fresh)
 }
 
 /// The acceptance test: the full QP's KKT conditions at (x, z) with working set `in_set`.
@@ -737,8 +768,10 @@ mod tests {
     }
 
     /// A strictly convex QP shaped like the SQP's: a few dense equality rows, box bounds on
-    /// every variable as single-entry rows, and degenerate general rows — a bound repeated,
-    /// and a row equal to the sum of two upper-bound rows (dependent when both are active).
+    /// every variable as single-entry rows, and degenerate general rows — a bound repeated
+    /// with a tighter right-hand side (violated while the looser one is working, and
+    /// dependent on it), and a row equal to the sum of two upper-bound rows (dependent when
+    /// both are active).
     fn case(g: &mut Lcg) -> Case {
         let n = 24;
         let m_eq = 6;
@@ -793,7 +826,7 @@ mod tests {
             push(&[(v, -1.0)], 0.4, &mut ar, &mut b);
             push(&[(v, 1.0)], hi[v], &mut ar, &mut b);
         }
-        push(&[(0, 1.0)], hi[0], &mut ar, &mut b);
+        push(&[(0, 1.0)], hi[0] - 0.05, &mut ar, &mut b);
         push(&[(1, 1.0), (2, 1.0)], hi[1] + hi[2], &mut ar, &mut b);
         let m_in = row - m_eq;
         Case {
@@ -874,5 +907,25 @@ mod tests {
         }
         // Every warm start should be solved: the method does not depend on a good guess.
         assert_eq!(solved, tries, "solved {solved} of {tries}");
+    }
+
+    #[test]
+    fn an_infeasible_qp_is_left_to_clarabel() {
+        // x0 = 1 and x0 ≤ 0.5: no point satisfies both; the method must not return one.
+        let c = Case {
+            n: 2,
+            p: (vec![0, 1], vec![0, 1], vec![1.0, 1.0]),
+            q: vec![0.0, 0.0],
+            a: (vec![0, 1, 2], vec![0, 0, 1], vec![1.0, 1.0, 1.0]),
+            b: vec![1.0, 0.5, 1.0],
+            m_eq: 1,
+            m_in: 2,
+        };
+        for warm in [vec![false, false], vec![true, false], vec![true, true]] {
+            assert!(
+                solve_warm(&c.view(), &warm).is_none(),
+                "warm start {warm:?}"
+            );
+        }
     }
 }
