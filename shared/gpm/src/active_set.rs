@@ -1,12 +1,15 @@
 //! The SQP's QPs warm-started from the previous QP's active set, by a dual active-set method
-//! (Goldfarb–Idnani) on one factorisation. The KKT matrix of the equality rows and the
-//! previous active rows is factorised once (sparse LDLᵀ); rows that later join or leave the
+//! (Goldfarb–Idnani). The KKT matrix of the equality rows and the previous active rows is
+//! factorised (sparse LDLᵀ, regularised quasi-definite); rows that later join or leave the
 //! working set are handled through a small dense Schur complement, so each change costs one
-//! solve with that factor instead of a factorisation. The method keeps the working set
-//! linearly independent (a row that depends on it is only added after a pure dual step has
-//! dropped another), which the degenerate active sets of these QPs need: bounds on every
-//! node of an interval together with the end-state row, or a state at its bound on every
-//! node beside a rate bound on its derivative.
+//! solve with that factor instead of a factorisation, and past 60 changes the working set is
+//! factorised afresh. Rows are added one at a time with the ratio test on the working
+//! multipliers, and a row found to depend on the working set only by a pure dual step, so
+//! the set stays independent when the warm start is — what the degenerate active sets of
+//! these QPs need (bounds on every node of an interval together with the end-state row, or
+//! a state at its bound on every node beside a rate bound on its derivative). A warm start
+//! that is itself dependent is not detected; the acceptance test below certifies the result
+//! regardless.
 //!
 //! A result is accepted only if, re-solved on its final working set and refined against the
 //! exact KKT matrix, it satisfies the KKT conditions of the full QP to Clarabel's tolerance —

@@ -103,7 +103,8 @@ pub struct SolveStats {
     pub ipm_iterations: usize,
     pub qp_rebuilds: usize,
     /// QPs solved by the warm-started dual active-set method (accepted because they
-    /// satisfied the full QP's optimality conditions), and attempts that were not.
+    /// satisfied the full QP's optimality conditions; with `least_squares_multiplier_start`
+    /// also its first, multiplier-only QP), and attempts that were not accepted.
     pub active_set_qps: usize,
     pub active_set_rejections: usize,
     /// QPs of the coarse-mesh start (`LegOptions::coarse_start_interval_s`), included in

@@ -2,7 +2,8 @@
 //! `cargo run --release -p uavmp-pipeline --example leg_trace -- LEG GUESS` (LEG = 0..7, the
 //! article's legs in the order of `uavmp plan`, or CLASS:K, leg K of a class of the random
 //! study, e.g. BAWO:75; GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
-//! totals.
+//! totals. `GPM_COARSE=h` sets the coarse-start interval (s; 0: no coarse start),
+//! `GPM_AS_VERBOSE=1` traces the warm-started active-set QPs.
 
 use uavmp_gpm::LegOptions;
 use uavmp_model::Aircraft;
