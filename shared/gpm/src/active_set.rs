@@ -45,9 +45,9 @@ pub(crate) struct WarmSolution {
 const FEAS_TOL: f64 = 1e-7;
 const DUAL_TOL: f64 = 1e-9;
 /// Dual-block regularisation of the quasi-definite KKT matrix; removed again by iterative
-/// refinement against the exact matrix.
+/// refinement against the exact conditions (`REFINE_STEPS` at most).
 const DUAL_REG: f64 = 1e-8;
-const REFINE_STEPS: usize = 20;
+const REFINE_STEPS: usize = 3;
 /// Working-set changes before the method gives up (Clarabel then solves the QP).
 const MAX_CHANGES: usize = 300;
 /// Violated rows plus negative multipliers at the warm start above which the QP is left to
@@ -84,6 +84,7 @@ pub(crate) fn active_from(z_in: &[f64], s_in: &[f64]) -> Vec<bool> {
 /// The QP's rows as sparse lists, and products with P.
 struct Rows {
     rows: Vec<Vec<(usize, f64)>>,
+    norms: Vec<f64>,
 }
 
 impl Rows {
@@ -94,13 +95,17 @@ impl Rows {
         for i in 0..ar.len() {
             rows[ar[i]].push((ac[i], av[i]));
         }
-        Rows { rows }
+        let norms = rows
+            .iter()
+            .map(|r| r.iter().map(|e| e.1 * e.1).sum::<f64>().sqrt())
+            .collect();
+        Rows { rows, norms }
     }
     fn dot(&self, r: usize, x: &[f64]) -> f64 {
         self.rows[r].iter().map(|&(c, a)| a * x[c]).sum()
     }
     fn norm(&self, r: usize) -> f64 {
-        self.rows[r].iter().map(|e| e.1 * e.1).sum::<f64>().sqrt()
+        self.norms[r]
     }
 }
 
@@ -117,15 +122,13 @@ fn p_times(qp: &QpView, x: &[f64]) -> Vec<f64> {
 }
 
 /// The factorised KKT matrix of the equality rows and a set of inequality rows:
-/// [P Aᵀ; A −δI] with δ = `DUAL_REG`, and the exact matrix for refinement.
+/// [P Aᵀ; A −δI] with δ = `DUAL_REG` (refinement against the exact conditions is
+/// `WorkingSet::refined_solution`).
 struct Kkt {
     n: usize,
     dim: usize,
     /// KKT index of every QP row in the matrix (None: not in it).
     kidx: Vec<Option<usize>>,
-    colptr: Vec<usize>,
-    rowval: Vec<usize>,
-    exact: Vec<f64>,
     f: QDLDLFactorisation<f64>,
 }
 
@@ -178,86 +181,22 @@ impl Kkt {
             diag_pos[j] = rowval.len() - 1;
             colptr.push(rowval.len());
         }
-        let exact = nzval.clone();
-        let mut reg = nzval;
         for &d in &diag_pos[n..dim] {
-            reg[d] -= DUAL_REG;
+            nzval[d] -= DUAL_REG;
         }
-        let k = CscMatrix::new(dim, dim, colptr.clone(), rowval.clone(), reg);
+        let k = CscMatrix::new(dim, dim, colptr, rowval, nzval);
         let mut signs = vec![1i8; dim];
         for s in signs.iter_mut().skip(n) {
             *s = -1;
         }
         let opts = QDLDLSettingsBuilder::default().Dsigns(signs).build().ok()?;
         let f = QDLDLFactorisation::new(&k, Some(opts)).ok()?;
-        Some(Kkt {
-            n,
-            dim,
-            kidx,
-            colptr,
-            rowval,
-            exact,
-            f,
-        })
+        Some(Kkt { n, dim, kidx, f })
     }
 
     fn solve(&mut self, v: &mut [f64]) {
         self.f.solve(v);
     }
-
-    fn exact_times(&self, x: &[f64]) -> Vec<f64> {
-        let mut y = vec![0.0; self.dim];
-        for j in 0..self.dim {
-            for p in self.colptr[j]..self.colptr[j + 1] {
-                let i = self.rowval[p];
-                y[i] += self.exact[p] * x[j];
-                if i != j {
-                    y[j] += self.exact[p] * x[i];
-                }
-            }
-        }
-        y
-    }
-
-    /// Solves the exact system with refinement; None if it does not settle (an
-    /// inconsistent or singular set of rows).
-    fn solve_refined(&mut self, rhs: &[f64]) -> Option<Vec<f64>> {
-        let mut sol = rhs.to_vec();
-        self.solve(&mut sol);
-        let scale = 1e-13 * (1.0 + norm_inf(rhs));
-        for _ in 0..REFINE_STEPS {
-            let kx = self.exact_times(&sol);
-            let mut res: Vec<f64> = rhs.iter().zip(&kx).map(|(a, b)| a - b).collect();
-            if norm_inf(&res) <= scale {
-                break;
-            }
-            self.solve(&mut res);
-            for (s, d) in sol.iter_mut().zip(&res) {
-                *s += d;
-            }
-        }
-        sol.iter().all(|v| v.is_finite()).then_some(sol)
-    }
-}
-
-/// Solves the KKT system of the QP restricted to the equality rows and the `active`
-/// inequality rows (as equalities): the step and the full dual vector.
-fn attempt_raw(qp: &QpView, active: &[bool]) -> Option<(Vec<f64>, Vec<f64>)> {
-    let m = qp.m_eq + qp.m_in;
-    let in_set: Vec<bool> = (0..m).map(|r| r < qp.m_eq || active[r - qp.m_eq]).collect();
-    let mut k = Kkt::new(qp, &in_set)?;
-    let mut rhs = vec![0.0; k.dim];
-    for (v, q) in rhs.iter_mut().zip(qp.q) {
-        *v = -q;
-    }
-    for r in 0..m {
-        if let Some(i) = k.kidx[r] {
-            rhs[i] = qp.b[r];
-        }
-    }
-    let sol = k.solve_refined(&rhs)?;
-    let z = (0..m).map(|r| k.kidx[r].map_or(0.0, |i| sol[i])).collect();
-    Some((sol[..k.n].to_vec(), z))
 }
 
 /// A column of the Schur complement: a row that joined the working set but is not in the
@@ -442,7 +381,7 @@ impl<'a> WorkingSet<'a> {
     fn refined_solution(&mut self) -> Option<(Vec<f64>, Vec<f64>)> {
         let (mut x, mut z) = self.solution()?;
         let m = self.in_set.len();
-        for _ in 0..3 {
+        for _ in 0..REFINE_STEPS {
             // Residuals of Px + Aᵀz = −q and a_rᵀx = b_r on the working rows.
             let mut gx = p_times(self.qp, &x);
             for (r, zr) in z.iter().enumerate() {
@@ -573,9 +512,10 @@ pub(crate) fn solve_warm(qp: &QpView, active: &[bool]) -> Option<WarmSolution> {
         }
         let pick = (qp.m_eq..m)
             .filter(|&r| !ws.in_set[r])
-            .map(|r| (r, (rows.dot(r, &x) - qp.b[r]) / rows.norm(r).max(1e-300)))
-            .filter(|&(r, v)| v * rows.norm(r) > tol(r))
-            .max_by(|a, b| a.1.total_cmp(&b.1));
+            .map(|r| (r, rows.dot(r, &x) - qp.b[r]))
+            .filter(|&(r, v)| v > tol(r))
+            // Most violated in distance: violation over the row's norm.
+            .max_by(|a, b| (a.1 / rows.norm(a.0)).total_cmp(&(b.1 / rows.norm(b.0))));
         let Some((p, _)) = pick else { break };
         let mut kinv_ap = ws.kinv_row(p);
         loop {
@@ -723,8 +663,10 @@ pub(crate) fn least_squares_duals(qp: &QpView) -> Option<Vec<f64>> {
         m_eq: qp.m_eq,
         m_in: qp.m_in,
     };
-    let none = vec![false; qp.m_in];
-    attempt_raw(&view, &none).map(|(_, z)| z)
+    let rows = Rows::new(&view);
+    let in_set: Vec<bool> = (0..qp.m_eq + qp.m_in).map(|r| r < qp.m_eq).collect();
+    let mut ws = WorkingSet::new(&view, &rows, in_set)?;
+    ws.refined_solution().map(|(_, z)| z)
 }
 
 #[cfg(test)]

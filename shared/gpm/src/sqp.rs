@@ -251,6 +251,21 @@ struct Qp {
     nvar: usize,
 }
 
+impl Qp {
+    /// The QP as the active-set module reads it.
+    fn view(&self) -> crate::active_set::QpView<'_> {
+        crate::active_set::QpView {
+            nvar: self.nvar,
+            p: (&self.p.r, &self.p.c, &self.p.v),
+            q: &self.q,
+            a: (&self.a.r, &self.a.c, &self.a.v),
+            b: &self.b,
+            m_eq: self.m_eq,
+            m_in: self.m_in,
+        }
+    }
+}
+
 struct CachedQp {
     solver: DefaultSolver<f64>,
     pp: Pattern,
@@ -706,16 +721,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             && stats.qps == 0
             && it.y.iter().all(|v| *v == 0.0)
         {
-            let view = crate::active_set::QpView {
-                nvar: qp.nvar,
-                p: (&qp.p.r, &qp.p.c, &qp.p.v),
-                q: &qp.q,
-                a: (&qp.a.r, &qp.a.c, &qp.a.v),
-                b: &qp.b,
-                m_eq: qp.m_eq,
-                m_in: qp.m_in,
-            };
-            if let Some(z) = crate::active_set::least_squares_duals(&view) {
+            if let Some(z) = crate::active_set::least_squares_duals(&qp.view()) {
                 take_duals(&mut it, &z, &path_rows, qp.m_eq, 1.0);
                 if it.y.iter().any(|v| *v != 0.0) {
                     stats.qps += 1;
@@ -732,17 +738,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             && ids.len() == qp.m_in
         {
             let act: Vec<bool> = ids.iter().map(|id| set.contains(id)).collect();
-            let act = &act;
-            let view = crate::active_set::QpView {
-                nvar: qp.nvar,
-                p: (&qp.p.r, &qp.p.c, &qp.p.v),
-                q: &qp.q,
-                a: (&qp.a.r, &qp.a.c, &qp.a.v),
-                b: &qp.b,
-                m_eq: qp.m_eq,
-                m_in: qp.m_in,
-            };
-            warm_result = crate::active_set::solve_warm(&view, act).map(|e| QpResult {
+            warm_result = crate::active_set::solve_warm(&qp.view(), &act).map(|e| QpResult {
                 status: SolverStatus::Solved,
                 x: e.x,
                 z: e.z,
