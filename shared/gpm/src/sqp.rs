@@ -720,14 +720,13 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             && s.multiplier_start
             && stats.qps == 0
             && it.y.iter().all(|v| *v == 0.0)
+            && let Some(z) = crate::active_set::least_squares_duals(&qp.view())
         {
-            if let Some(z) = crate::active_set::least_squares_duals(&qp.view()) {
-                take_duals(&mut it, &z, &path_rows, qp.m_eq, 1.0);
-                if it.y.iter().any(|v| *v != 0.0) {
-                    stats.qps += 1;
-                    stats.active_set_qps += 1;
-                    continue;
-                }
+            take_duals(&mut it, &z, &path_rows, qp.m_eq, 1.0);
+            if it.y.iter().any(|v| *v != 0.0) {
+                stats.qps += 1;
+                stats.active_set_qps += 1;
+                continue;
             }
         }
         let tq = Instant::now();
