@@ -1,8 +1,8 @@
 //! Legs of the random study (seed 1) on which the solver once failed, solved from CI: the
 //! first QP at the guess is primal infeasible and the elastic re-solve failed numerically
 //! at the default regularisation (status `infeasible` after 2 QPs). They must converge and
-//! land where the guesses that did converge put them (t_f of BI / CR / SI in
-//! docs/results/random/samples.csv, within 0.5 s).
+//! land where the guesses that did converge put them (t_f of BI / CR / SI in that run of
+//! the study, at c81f454, within 0.5 s).
 
 use uavmp_gpm::LegOptions;
 use uavmp_model::Aircraft;
