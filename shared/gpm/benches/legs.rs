@@ -91,11 +91,7 @@ fn main() {
         times.push(ms);
         let st = &s.gpm.stats;
         let v = &s.verification;
-        let status = match &s.gpm.status {
-            uavmp_gpm::SolveStatus::Converged => "converged".to_string(),
-            uavmp_gpm::SolveStatus::IterationLimit => "iter-limit".to_string(),
-            uavmp_gpm::SolveStatus::Infeasible { .. } => "infeasible".to_string(),
-        };
+        let (status, reason) = s.status();
         println!(
             "{:<22} {:>2}x{:<2} {:>9.3} {:<11} {:>4} {:>4} {:>6} {:>5} {:>8.0} {:>7.1} {:>9.2} {:>8.3} {:>9.1} {:>8.0} {:>6.1} {:>6.2} {:>6.1}",
             leg.name,
@@ -117,16 +113,15 @@ fn main() {
             s.summary.full_throttle_share,
             s.summary.end_speed_mps,
         );
-        if let uavmp_gpm::SolveStatus::Infeasible { reason } = &s.gpm.status {
+        if let Some(reason) = reason {
             println!("    reason: {reason}");
         }
-        if v.worst_state_bound_violation.1 > 1e-6 || v.worst_control_overshoot.1 > 1e-6 {
+        if v.worst_bound.share > 0.0 {
             println!(
-                "    dense-grid bound violation: {} {:.3e}; control overshoot {} {:.3e}",
-                v.worst_state_bound_violation.0,
-                v.worst_state_bound_violation.1,
-                v.worst_control_overshoot.0,
-                v.worst_control_overshoot.1
+                "    worst bound excess on the 0.1-s grid: {} {:.3e} ({:.3} % of its range)",
+                v.worst_bound.name,
+                v.worst_bound.amount,
+                100.0 * v.worst_bound.share
             );
         }
     }

@@ -48,8 +48,9 @@ const DUAL_TOL: f64 = 1e-9;
 /// refinement against the exact conditions (`REFINE_STEPS` at most).
 const DUAL_REG: f64 = 1e-8;
 const REFINE_STEPS: usize = 3;
-/// Working-set changes before the method gives up (Clarabel then solves the QP).
-const MAX_CHANGES: usize = 300;
+/// Working-set changes before the method gives up (Clarabel then solves the QP): 1500, was
+/// 300 before the rows between the nodes, whose degenerate sets need more (decision 0019).
+const MAX_CHANGES: usize = 1500;
 /// Violated rows plus negative multipliers at the warm start above which the QP is left to
 /// Clarabel at once: the method needs about 1–1.4 changes per such row (measured on the
 /// article's legs), each a solve with the factor, and above ~250 an interior-point solve

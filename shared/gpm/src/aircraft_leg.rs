@@ -2,11 +2,12 @@
 //! boundary states (α free) under SPEC's point-mass model and bounds, clear of hemispherical
 //! obstacles; initial guesses (the straight-line SI of GPM-NOTES item 3) and verification.
 
+use crate::flown::{ControlHistory, fly};
 use crate::problem::{Bound, OcpProblem, Scalar};
 use crate::solution::{GpmSolution, Trajectory};
-use crate::sqp::{Guess, SqpSettings, solve};
-use crate::transcription::Mesh;
-use crate::verify::{IntegrationSettings, dopri5};
+use crate::sqp::{Guess, SolveStatus, SqpSettings, solve};
+use crate::transcription::{MAX_PATH, Mesh};
+use crate::verify::IntegrationSettings;
 use std::f64::consts::TAU;
 use uavmp_model::aircraft::RHO0_KGPM3;
 use uavmp_model::{Aircraft, Obstacle, StateRad};
@@ -300,24 +301,66 @@ impl LegOptions {
     }
 }
 
-/// What the reference integration of a solution shows.
+/// What a leg must meet to be `converged` (docs/method.md "The flown trajectory").
+pub mod flyable {
+    /// Open-loop end error of the flown trajectory.
+    pub const END_POSITION_M: f64 = 12.0;
+    pub const END_SPEED_MPS: f64 = 0.5;
+    pub const END_COURSE_DEG: f64 = 0.5;
+    /// Each 1-s sample interval, integrated from its sample, reaches the next sample within.
+    pub const SAMPLE_POSITION_M: f64 = 1.0;
+    pub const SAMPLE_SPEED_MPS: f64 = 0.05;
+    /// States and controls within their bounds up to this share of each bound's range.
+    pub const BOUND_SHARE: f64 = 0.005;
+    /// Spacing of the grid the flown trajectory is checked on, and of the samples.
+    pub const GRID_S: f64 = 0.1;
+    pub const SAMPLE_S: f64 = 1.0;
+    /// Longest piece of the control history.
+    pub const HOLD_S: f64 = 0.1;
+}
+
+/// The worst excursion of one state or control beyond its bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundExcess {
+    /// The state or control (uavmp_model::STATE_NAMES / CONTROL_NAMES), "none" inside.
+    pub name: &'static str,
+    /// Beyond the bound, in the variable's unit (m, m/s, rad, rad/s, 1).
+    pub amount: f64,
+    /// `amount` as a share of the bound's range.
+    pub share: f64,
+    pub t_s: f64,
+}
+
+/// What the independent integration of the flown trajectory shows.
 #[derive(Debug, Clone)]
 pub struct LegVerification {
-    /// ‖(x, y, h)(t_f) − target‖ after integrating the solution's controls from the start.
+    /// ‖(x, y, h)(t_f) − target‖ after integrating the control history from the start.
     pub end_position_error_m: f64,
     pub end_speed_error_mps: f64,
     /// |course error| modulo 360°.
     pub end_course_error_rad: f64,
-    /// Worst excursion of h, V, γ, α, μ beyond their bounds on the dense grid (in each
-    /// bound's unit: m, m/s, rad), as (state name, amount); 0 when inside.
-    pub worst_state_bound_violation: (&'static str, f64),
-    /// Worst overshoot of the interpolated controls beyond their bounds between the nodes.
-    pub worst_control_overshoot: (&'static str, f64),
-    /// Smallest ‖P − P_o‖ − R_o over the dense grid and all obstacles (true radii);
-    /// +∞ without obstacles.
+    /// Worst error of a sample interval integrated from its sample by classic RK4 (an
+    /// integrator other than the one that made the samples).
+    pub max_sample_position_error_m: f64,
+    pub max_sample_speed_error_mps: f64,
+    /// Worst excursion of h, V, γ, α, μ and of the controls on the 0.1-s grid.
+    pub worst_bound: BoundExcess,
+    /// Smallest ‖P − P_o‖ − R_o over the grid and every dome of the leg's mission (true
+    /// radii); +∞ without domes.
     pub min_obstacle_clearance_m: f64,
-    /// The integrated trajectory (steps ≤ `max_step` apart).
+    /// What is flown: the control history and the states it gives on the 0.1-s grid and
+    /// at the ≤ 1-s samples.
+    pub history: ControlHistory,
     pub dense: Trajectory,
+    pub samples: Trajectory,
+    /// The checks of [`flyable`] that failed, each with its numbers; empty when flyable.
+    pub failures: Vec<String>,
+}
+
+impl LegVerification {
+    pub fn flyable(&self) -> bool {
+        self.failures.is_empty()
+    }
 }
 
 /// The flight's character, for reports: the optimal legs dive, ride V_max, climb at the end.
@@ -332,86 +375,199 @@ pub struct LegSummary {
 #[derive(Debug, Clone)]
 pub struct LegSolution {
     pub gpm: GpmSolution,
+    /// The problem solved (its domes: those that matter to the leg, `domes_near`).
     pub problem: AircraftLeg,
     pub verification: LegVerification,
     pub summary: LegSummary,
 }
 
-/// Integrates SPEC's model (the model crate's own f64 `state_derivative`, independent of
-/// the generic dynamics the solver used) over the solution's interpolated controls.
+impl LegSolution {
+    /// The leg's status (docs/cli.md): `converged` only when the solver converged and the
+    /// flown trajectory passes every check; `not_flyable` when it converged but the flown
+    /// trajectory fails one; else the solver's own (`iteration_limit`, `infeasible`,
+    /// `solver_failed`). With the reason for any but `converged`.
+    pub fn status(&self) -> (&'static str, Option<String>) {
+        match &self.gpm.status {
+            SolveStatus::Converged if self.verification.flyable() => ("converged", None),
+            SolveStatus::Converged => ("not_flyable", Some(self.verification.failures.join("; "))),
+            SolveStatus::IterationLimit => (
+                "iteration_limit",
+                Some("the SQP iteration limit was reached before convergence".into()),
+            ),
+            SolveStatus::Infeasible { reason } => ("infeasible", Some(reason.clone())),
+            SolveStatus::SolverFailed { reason } => ("solver_failed", Some(reason.clone())),
+        }
+    }
+
+    pub fn is_converged(&self) -> bool {
+        self.status().0 == "converged"
+    }
+}
+
+/// Flies the solution's control history (the model crate's own f64 `state_derivative`,
+/// independent of the generic dynamics the solver used) and checks it against [`flyable`].
+/// `all_obstacles`: every dome of the mission, also those the solve left out.
 pub fn verify_leg(
     leg: &AircraftLeg,
     sol: &GpmSolution,
+    all_obstacles: &[Obstacle],
     s: &IntegrationSettings,
 ) -> LegVerification {
     let ac = &leg.aircraft;
     let ub = leg.control_bounds();
     let xb = leg.state_bounds();
-    let mut x = sol.intervals[0].x[0].clone();
-    let mut dense = Trajectory {
-        t: vec![0.0],
-        x: vec![x.clone()],
-        u: vec![vec![]],
+    let history = ControlHistory::of_solution(sol, &ub, flyable::HOLD_S);
+    let rhs = |x: &[f64], u: &[f64]| -> Vec<f64> {
+        let xa: [f64; 8] = x.try_into().expect("8 states");
+        ac.state_derivative(&xa, &[u[0], u[1], u[2]]).to_vec()
     };
-    let mut overshoot: (&'static str, f64) = ("none", 0.0);
-    for iv in &sol.intervals {
-        x = dopri5(
-            |t, xs| {
-                let mut u = iv.control_at(t);
-                if s.clamp_controls {
-                    for (ui, b) in u.iter_mut().zip(&ub) {
-                        *ui = b.clamp(*ui);
-                    }
-                }
-                let xa: [f64; 8] = xs.try_into().expect("8 states");
-                ac.state_derivative(&xa, &[u[0], u[1], u[2]]).to_vec()
-            },
-            iv.t0,
-            iv.t1,
-            &x,
-            s,
-            &mut dense,
-        );
-    }
-    for (i, &t) in dense.t.iter().enumerate() {
-        let j = sol.interval_index(t);
-        let raw = sol.intervals[j].control_at(t);
-        for (k, (ui, b)) in raw.iter().zip(&ub).enumerate() {
-            let v = b.violation(*ui);
-            if v > overshoot.1 {
-                overshoot = (uavmp_model::CONTROL_NAMES[k], v);
-            }
+    // Samples ≤ 1 s apart, each split in ten for the grid, so samples lie on the grid.
+    let per = (flyable::SAMPLE_S / flyable::GRID_S).round() as usize;
+    let k = (sol.t_f / flyable::SAMPLE_S).ceil().max(1.0) as usize;
+    let grid = crate::flown::uniform_grid(sol.t_f, sol.t_f / (k * per) as f64 * (1.0 + 1e-12));
+    let x0 = state_vector(&leg.start).to_vec();
+    let mut x0 = x0;
+    x0[ALPHA] = sol.intervals[0].x[0][ALPHA];
+    let dense = fly(rhs, &history, &x0, &grid, s);
+    let samples = Trajectory {
+        t: dense.t.iter().step_by(per).cloned().collect(),
+        x: dense.x.iter().step_by(per).cloned().collect(),
+        u: dense.u.iter().step_by(per).cloned().collect(),
+    };
+    let mut worst = BoundExcess {
+        name: "none",
+        amount: 0.0,
+        share: 0.0,
+        t_s: 0.0,
+    };
+    let mut consider = |name: &'static str, b: &Bound, v: f64, t: f64| {
+        let amount = b.violation(v);
+        let share = amount / (b.hi - b.lo);
+        if amount > 0.0 && share > worst.share {
+            worst = BoundExcess {
+                name,
+                amount,
+                share,
+                t_s: t,
+            };
         }
-        dense.u[i] = raw;
-    }
-    let mut worst: (&'static str, f64) = ("none", 0.0);
+    };
     let mut clearance = f64::INFINITY;
-    for xs in &dense.x {
+    for (i, xs) in dense.x.iter().enumerate() {
         for (k, b) in xb.iter().enumerate() {
-            let v = b.violation(xs[k]);
-            if v > worst.1 {
-                worst = (uavmp_model::STATE_NAMES[k], v);
+            if b.lo.is_finite() && b.hi.is_finite() {
+                consider(uavmp_model::STATE_NAMES[k], b, xs[k], dense.t[i]);
             }
         }
-        for o in &leg.obstacles {
+        for o in all_obstacles {
             clearance = clearance.min(o.clearance([xs[X], xs[Y], xs[H]]));
         }
+    }
+    // The history is constant on each piece: its breakpoint values are all it takes.
+    for (i, u) in history.u.iter().enumerate() {
+        for (k, b) in ub.iter().enumerate() {
+            consider(uavmp_model::CONTROL_NAMES[k], b, u[k], history.t_s[i]);
+        }
+    }
+    let (mut sp, mut sv) = (0.0f64, 0.0f64);
+    for i in 0..samples.t.len().saturating_sub(1) {
+        let x = rk4_over(
+            &rhs,
+            &history,
+            &samples.x[i],
+            samples.t[i],
+            samples.t[i + 1],
+        );
+        let n = &samples.x[i + 1];
+        sp = sp.max(((x[X] - n[X]).powi(2) + (x[Y] - n[Y]).powi(2) + (x[H] - n[H]).powi(2)).sqrt());
+        sv = sv.max((x[V] - n[V]).abs());
     }
     let e = dense.x.last().expect("at least the start").clone();
     let tgt = &leg.end;
     let dc = unwrap_course_near(e[PSI] - tgt.course, 0.0).abs();
-    LegVerification {
-        end_position_error_m: ((e[X] - tgt.x).powi(2)
-            + (e[Y] - tgt.y).powi(2)
-            + (e[H] - tgt.h).powi(2))
-        .sqrt(),
-        end_speed_error_mps: (e[V] - tgt.v).abs(),
-        end_course_error_rad: dc,
-        worst_state_bound_violation: worst,
-        worst_control_overshoot: overshoot,
-        min_obstacle_clearance_m: clearance,
-        dense,
+    let end_p = ((e[X] - tgt.x).powi(2) + (e[Y] - tgt.y).powi(2) + (e[H] - tgt.h).powi(2)).sqrt();
+    let end_v = (e[V] - tgt.v).abs();
+    let mut failures = Vec::new();
+    use flyable::*;
+    if !(end_p <= END_POSITION_M && end_v <= END_SPEED_MPS && dc.to_degrees() <= END_COURSE_DEG) {
+        failures.push(format!(
+            "the flown end misses the target by {end_p:.2} m, {end_v:.3} m/s, {:.3}° (limits {END_POSITION_M} m, {END_SPEED_MPS} m/s, {END_COURSE_DEG}°)",
+            dc.to_degrees()
+        ));
     }
+    if !(sp <= SAMPLE_POSITION_M && sv <= SAMPLE_SPEED_MPS) {
+        failures.push(format!(
+            "a 1-s sample interval integrated from its sample misses the next sample by {sp:.3} m, {sv:.4} m/s (limits {SAMPLE_POSITION_M} m, {SAMPLE_SPEED_MPS} m/s)"
+        ));
+    }
+    if worst.share > BOUND_SHARE {
+        failures.push(format!(
+            "{} leaves its bounds by {:.4} ({:.2} % of its range, limit {:.1} %) at t = {:.1} s",
+            worst.name,
+            worst.amount,
+            100.0 * worst.share,
+            100.0 * BOUND_SHARE,
+            worst.t_s
+        ));
+    }
+    if clearance < 0.0 {
+        failures.push(format!(
+            "the flown trajectory enters a no-fly dome by {:.1} m",
+            -clearance
+        ));
+    }
+    LegVerification {
+        end_position_error_m: end_p,
+        end_speed_error_mps: end_v,
+        end_course_error_rad: dc,
+        max_sample_position_error_m: sp,
+        max_sample_speed_error_mps: sv,
+        worst_bound: worst,
+        min_obstacle_clearance_m: clearance,
+        history,
+        dense,
+        samples,
+        failures,
+    }
+}
+
+/// Classic fourth-order Runge–Kutta from (t0, x0) to t1 over the history, steps ≤ 0.01 s
+/// that end on the history's breakpoints (the controls are constant within each step).
+fn rk4_over<F: Fn(&[f64], &[f64]) -> Vec<f64>>(
+    rhs: &F,
+    h: &ControlHistory,
+    x0: &[f64],
+    t0: f64,
+    t1: f64,
+) -> Vec<f64> {
+    let mut stops: Vec<f64> = h
+        .t_s
+        .iter()
+        .cloned()
+        .filter(|t| *t > t0 && *t < t1)
+        .collect();
+    stops.push(t1);
+    let mut x = x0.to_vec();
+    let mut t = t0;
+    for stop in stops {
+        let n = ((stop - t) / 0.01).ceil().max(1.0) as usize;
+        let dt = (stop - t) / n as f64;
+        let u = h.at(0.5 * (t + stop)).to_vec();
+        for _ in 0..n {
+            let add = |x: &[f64], k: &[f64], c: f64| -> Vec<f64> {
+                x.iter().zip(k).map(|(a, b)| a + c * b).collect()
+            };
+            let k1 = rhs(&x, &u);
+            let k2 = rhs(&add(&x, &k1, 0.5 * dt), &u);
+            let k3 = rhs(&add(&x, &k2, 0.5 * dt), &u);
+            let k4 = rhs(&add(&x, &k3, dt), &u);
+            for i in 0..x.len() {
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        t = stop;
+    }
+    x
 }
 
 fn summarize(leg: &AircraftLeg, d: &Trajectory) -> LegSummary {
@@ -434,6 +590,42 @@ fn summarize(leg: &AircraftLeg, d: &Trajectory) -> LegSummary {
     }
 }
 
+/// A guess from a solution: its ≤ 1-s resampling.
+fn own_guess(sol: &GpmSolution) -> Guess {
+    let r = sol.resample(1.0);
+    Guess {
+        t: r.t,
+        x: r.x,
+        u: Some(r.u),
+    }
+}
+
+/// Horizontal distance from a guess within which a dome is part of the leg's problem,
+/// beyond its radius.
+pub const DOME_REACH_M: f64 = 10_000.0;
+
+/// The domes that matter to a leg: those that reach above the aircraft's floor and come
+/// within `DOME_REACH_M` (plus their radius) of the guess horizontally, nearest first, at
+/// most `MAX_PATH`. Any other dome the trajectory comes near is added afterwards
+/// (`solve_leg`), and the verification checks every dome of the mission.
+pub fn domes_near(ac: &Aircraft, obstacles: &[Obstacle], path: &[[f64; 8]]) -> Vec<Obstacle> {
+    let mut near: Vec<(f64, Obstacle)> = obstacles
+        .iter()
+        .filter(|o| o.keep_out_radius(ac.h_min_m) > 0.0)
+        .map(|o| {
+            let d = path
+                .iter()
+                .map(|x| (x[X] - o.x_m).hypot(x[Y] - o.y_m))
+                .fold(f64::INFINITY, f64::min);
+            (d - o.radius_m, *o)
+        })
+        .filter(|(d, _)| *d <= DOME_REACH_M)
+        .collect();
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    near.truncate(MAX_PATH);
+    near.into_iter().map(|(_, o)| o).collect()
+}
+
 /// Solves one leg from a guess. The end course is unwrapped to the one nearest the guess's
 /// final course (so the guess decides which way round the leg turns).
 pub fn solve_leg(
@@ -450,21 +642,28 @@ pub fn solve_leg(
     let mut start_u = *start;
     // The guess may carry the start course in another turn of 2π; follow it.
     start_u.course = unwrap_course_near(start.course, guess.states[0][PSI]);
-    let leg = AircraftLeg {
+    let mut leg = AircraftLeg {
         aircraft: *aircraft,
         start: start_u,
         end: end_u,
-        obstacles: obstacles.to_vec(),
+        obstacles: domes_near(aircraft, obstacles, &guess.states),
         margin_m: opts.obstacle_margin_m,
     };
     let mesh = opts.mesh_for(guess.duration_s());
     let mut first = guess.to_guess();
     let mut coarse_stats = None;
+    // The coarse start has no rows between the nodes: it only has to give the real mesh a
+    // start, and those rows make its QPs slower.
+    let fast = SqpSettings {
+        between_margin: -1.0,
+        control_continuity: false,
+        ..opts.sqp.clone()
+    };
     if let Some(h) = opts.coarse_start_interval_s {
         let k = (guess.duration_s() * opts.duration_margin / h).ceil() as usize;
         let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
         if cm.intervals() < mesh.intervals() {
-            let c = solve(&leg, &cm, &first, &opts.sqp);
+            let c = solve(&leg, &cm, &first, &fast);
             if c.status.is_converged() {
                 let r = c.resample(1.0);
                 first = Guess {
@@ -482,29 +681,46 @@ pub fn solve_leg(
         gpm.stats.absorb(&c);
         gpm.stats.coarse_qps += c.qps;
     }
-    let mut verification = verify_leg(&leg, &gpm, &opts.integration);
+    let mut verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
+    // A dome the solve left out (far from the guess) that the trajectory came near: solve
+    // again with it, from this solution.
+    let missed: Vec<Obstacle> = obstacles
+        .iter()
+        .filter(|o| !leg.obstacles.contains(o))
+        .filter(|o| {
+            verification
+                .dense
+                .x
+                .iter()
+                .any(|x| o.clearance([x[X], x[Y], x[H]]) < opts.obstacle_margin_m)
+        })
+        .cloned()
+        .collect();
+    if !missed.is_empty() && leg.obstacles.len() + missed.len() <= MAX_PATH {
+        leg.obstacles.extend(missed);
+        let mut again = solve(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
+        again.stats.absorb(&gpm.stats);
+        gpm = again;
+        verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
+    }
     if let Some(limit) = opts.refine_above_m
         && gpm.status.is_converged()
-        && verification.end_position_error_m > limit
+        && (verification.end_position_error_m > limit || !verification.flyable())
     {
         let fine = Mesh::uniform(
             (mesh.intervals() as f64 * 1.5).ceil() as usize,
             opts.points_per_interval,
         );
-        let r = gpm.resample(1.0);
-        let start = Guess {
-            t: r.t,
-            x: r.x,
-            u: Some(r.u),
-        };
-        let mut f = solve(&leg, &fine, &start, &opts.sqp);
+        let mut f = solve(&leg, &fine, &own_guess(&gpm), &opts.sqp);
         f.stats.refine_qps = f.stats.qps;
-        // Kept when it is the same optimum (t_f within 1 %) and lands closer.
+        // Kept when it is the same optimum (t_f within 1 %) and flies better: flyable where
+        // the first was not, else closer to the target.
         let same_optimum = (f.t_f - gpm.t_f).abs() <= 0.01 * gpm.t_f;
         let better = (f.status.is_converged() && same_optimum)
-            .then(|| verify_leg(&leg, &f, &opts.integration));
+            .then(|| verify_leg(&leg, &f, obstacles, &opts.integration));
+        let key = |v: &LegVerification| (!v.flyable(), v.end_position_error_m);
         match better {
-            Some(v) if v.end_position_error_m < verification.end_position_error_m => {
+            Some(v) if key(&v) < key(&verification) => {
                 f.stats.absorb(&gpm.stats);
                 gpm = f;
                 verification = v;

@@ -3,7 +3,7 @@
 //! simplified), elastic mode for infeasible linearisations, a trust bound on t_f. Each QP
 //! goes first to the warm-started dual active-set method (src/active_set.rs), then to Clarabel.
 
-use crate::problem::OcpProblem;
+use crate::problem::{Bound, OcpProblem};
 use crate::solution::{GpmSolution, IntervalSolution};
 use crate::transcription::{Mesh, NodeLin, Transcription};
 use clarabel::algebra::CscMatrix;
@@ -52,6 +52,12 @@ pub struct SqpSettings {
     /// active set (src/active_set.rs; accepted only if it solves the full QP), falling back to
     /// Clarabel.
     pub active_set_qps: bool,
+    /// The state and control polynomials are held within their bounds at the points between
+    /// the nodes too (`transcription::between_points`); a row is added where the value lies
+    /// within this fraction of the bound's range from the bound (+∞: every row; 0: none).
+    pub between_margin: f64,
+    /// The control polynomials of adjacent intervals meet at their common boundary.
+    pub control_continuity: bool,
     pub verbose: bool,
 }
 
@@ -73,6 +79,8 @@ impl Default for SqpSettings {
             least_squares_multiplier_start: false,
             control_penalty: Vec::new(),
             active_set_qps: true,
+            between_margin: 0.25,
+            control_continuity: true,
             verbose: false,
         }
     }
@@ -83,7 +91,15 @@ impl Default for SqpSettings {
 pub enum SolveStatus {
     Converged,
     IterationLimit,
-    Infeasible { reason: String },
+    /// Shown locally: the elastic QP, which minimises the linearised violation, cannot
+    /// reduce it at an iterate that still violates the constraints.
+    Infeasible {
+        reason: String,
+    },
+    /// The solver gave up (a QP failed in every mode); this proves nothing about the leg.
+    SolverFailed {
+        reason: String,
+    },
 }
 
 impl SolveStatus {
@@ -461,7 +477,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         res: &crate::transcription::Residuals,
         s: &SqpSettings,
         elastic: bool,
-    ) -> (Qp, Vec<usize>) {
+    ) -> (Qp, Vec<usize>, Vec<u64>) {
         let lay = &self.lay;
         let (n, m, np) = (lay.n, lay.m, self.n_path);
         let nz = n + m;
@@ -539,6 +555,26 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 row += 1;
             }
         }
+        if s.control_continuity {
+            // The control polynomials meet at interval boundaries: u_j(τ=1) = u_{j+1}(τ=−1).
+            for j in 0..lay.ivs.len().saturating_sub(1) {
+                let (left, right) = (&self.between[j], &self.between[j + 1]);
+                let (l, r) = (&left[left.len() - 1].control, &right[0].control);
+                for i in 0..m {
+                    let mut gap = 0.0;
+                    for (k, w) in l.iter().enumerate() {
+                        a.push(row, lay.u(j, k + 1) + i, *w);
+                        gap += w * z[lay.u(j, k + 1) + i];
+                    }
+                    for (k, w) in r.iter().enumerate() {
+                        a.push(row, lay.u(j + 1, k + 1) + i, -w);
+                        gap -= w * z[lay.u(j + 1, k + 1) + i];
+                    }
+                    b.push(-gap);
+                    row += 1;
+                }
+            }
+        }
         let m_eq = row;
         // Path rows for the nodes where the problem says they matter.
         let mut path_rows = Vec::new();
@@ -558,6 +594,69 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 b.push(res.path[gi]);
                 path_rows.push(gi);
                 row += 1;
+            }
+        }
+        // Bounds of the polynomials between the nodes, rows only where the value is near a
+        // bound (linear rows: each QP step meets them exactly).
+        let mut between_ids = Vec::new();
+        for (j, pts) in self.between.iter().enumerate() {
+            if s.between_margin < 0.0 {
+                break;
+            }
+            for (pi, pt) in pts.iter().enumerate() {
+                let mut add = |vars: &mut dyn Iterator<Item = (usize, f64)>,
+                               bd: Bound,
+                               id: u64,
+                               a: &mut Triplets,
+                               b: &mut Vec<f64>,
+                               row: &mut usize| {
+                    let range = bd.hi - bd.lo;
+                    if !range.is_finite() {
+                        return;
+                    }
+                    let terms: Vec<(usize, f64)> = vars.collect();
+                    let v: f64 = terms.iter().map(|&(c, w)| w * z[c]).sum();
+                    let near = s.between_margin * range;
+                    if bd.hi - v <= near {
+                        for &(c, w) in &terms {
+                            a.push(*row, c, w);
+                        }
+                        b.push(bd.hi - v);
+                        between_ids.push(id | 1);
+                        *row += 1;
+                    }
+                    if v - bd.lo <= near {
+                        for &(c, w) in &terms {
+                            a.push(*row, c, -w);
+                        }
+                        b.push(v - bd.lo);
+                        between_ids.push(id);
+                        *row += 1;
+                    }
+                };
+                let key = |var: usize| (1u64 << 61) | ((((j * 64 + pi) * 64 + var) as u64) << 1);
+                for i in 0..n {
+                    // τ = −1 is the support point X0 itself, bounded as a variable.
+                    if pt.tau == -1.0 {
+                        continue;
+                    }
+                    let bd = self.bounds[lay.x(j, 1) + i];
+                    let mut vars = pt
+                        .state
+                        .iter()
+                        .enumerate()
+                        .map(|(l, w)| (lay.x(j, l) + i, *w));
+                    add(&mut vars, bd, key(i), &mut a, &mut b, &mut row);
+                }
+                for i in 0..m {
+                    let bd = self.bounds[lay.u(j, 1) + i];
+                    let mut vars = pt
+                        .control
+                        .iter()
+                        .enumerate()
+                        .map(|(k, w)| (lay.u(j, k + 1) + i, *w));
+                    add(&mut vars, bd, key(n + i), &mut a, &mut b, &mut row);
+                }
             }
         }
         for v in 0..nvar {
@@ -617,6 +716,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 nvar: nv,
             },
             path_rows,
+            between_ids,
         )
     }
 }
@@ -624,8 +724,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
 impl<'a, P: OcpProblem> Transcription<'a, P> {
     /// Identities of a QP's inequality rows in `build_qp`'s order (path rows, then per
     /// variable its lower and upper bound row), stable across QPs whose row sets differ.
-    fn ineq_ids(&self, path_rows: &[usize]) -> Vec<u64> {
+    fn ineq_ids(&self, path_rows: &[usize], between_ids: &[u64]) -> Vec<u64> {
         let mut ids: Vec<u64> = path_rows.iter().map(|&g| (1u64 << 62) | g as u64).collect();
+        ids.extend_from_slice(between_ids);
         for v in 0..self.lay.nvar {
             let bd = self.bounds[v];
             if bd.lo == bd.hi {
@@ -705,7 +806,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     let mut status = SolveStatus::IterationLimit;
     while stats.qps < s.max_qps {
         let lins = tr.linearize(&it.z);
-        let (qp, path_rows) = tr.build_qp(&it, &lins, &res, s, false);
+        let (qp, path_rows, between_ids) = tr.build_qp(&it, &lins, &res, s, false);
         stats.n_rows = qp.m_eq + qp.m_in;
         if std::env::var("GPM_KKT_STATS").is_ok() {
             let (dim, nnz, lnz) = kkt_fill(&qp);
@@ -731,7 +832,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         }
         let tq = Instant::now();
         let mut warm_result = None;
-        let ids = tr.ineq_ids(&path_rows);
+        let ids = tr.ineq_ids(&path_rows, &between_ids);
         if s.active_set_qps
             && let Some(set) = &active
             && ids.len() == qp.m_in
@@ -768,7 +869,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
         // elastic mode; the elastic QP cannot be infeasible, so if it fails it is retried
         // with 100× the regularisation too, unless that was already in use.
         let fresh = |settings: &SqpSettings, elastic: bool, stats: &mut SolveStats| {
-            let (q, _) = tr.build_qp(&it, &lins, &res, settings, elastic);
+            let (q, _, _) = tr.build_qp(&it, &lins, &res, settings, elastic);
             let r = solve_qp(
                 &q,
                 &mut None,
@@ -823,7 +924,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             None
         };
         if !qp_ok(r.status) {
-            status = SolveStatus::Infeasible {
+            status = SolveStatus::SolverFailed {
                 reason: format!(
                     "QP {} failed even in elastic mode: {:?}",
                     stats.qps, r.status
@@ -841,6 +942,16 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             }
         }
         let dz = &r.x[..lay.nvar];
+        let step = dz.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        if elastic && step <= 1e-10 && res.theta_inf() > s.violation_tol {
+            status = SolveStatus::Infeasible {
+                reason: format!(
+                    "the elastic QP cannot reduce the constraint violation {:.2e} (scaled) near this point",
+                    res.theta_inf()
+                ),
+            };
+            break;
+        }
         let phi = tr.objective(&it.z);
         let theta = res.theta_l1();
         let m_dir: f64 = tr
@@ -992,7 +1103,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         for g in &mut res.path {
             *g = -1.0;
         }
-        let (qp, path_rows) = self.build_qp(&it, &lins, &res, &SqpSettings::default(), false);
+        let (qp, path_rows, _) = self.build_qp(&it, &lins, &res, &SqpSettings::default(), false);
         let mut out = Vec::new();
         for ((&r, &c), &v) in qp.a.r.iter().zip(&qp.a.c).zip(&qp.a.v) {
             if r < n_eq {

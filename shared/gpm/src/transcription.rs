@@ -8,6 +8,11 @@ use num_dual::{Dual64, HyperDual64};
 
 /// Buffers for one node's states and controls live on the stack up to this size.
 pub const MAX_DIM: usize = 32;
+/// Path constraints per node on the stack; a problem keeps to the ones that matter to it
+/// (the aircraft leg: the domes near its guess, `AircraftLeg::obstacles`).
+pub const MAX_PATH: usize = 64;
+/// Points per gap between support points where the polynomials are bounded too.
+pub const BETWEEN_PER_GAP: usize = 2;
 
 /// A mesh of LG intervals on [0, t_f]: each interval's share of t_f and its number of LG points.
 #[derive(Debug, Clone, PartialEq)]
@@ -171,6 +176,43 @@ pub struct Transcription<'a, P: OcpProblem> {
     pub hess_pairs: Vec<(usize, usize)>,
     /// Variables of the per-node Hessian block (in (x, u) numbering); t_f is appended.
     pub block_vars: Vec<usize>,
+    /// Per interval, the points between and beyond its nodes where the state and control
+    /// polynomials are held within their bounds too ([`Transcription::between_points`]).
+    pub between: Vec<Vec<BetweenPoint>>,
+}
+
+/// A point τ of an interval that is not a node, with the Lagrange bases that evaluate the
+/// state polynomial (support τ0..τN) and the control polynomial (τ1..τN) there.
+#[derive(Debug, Clone)]
+pub struct BetweenPoint {
+    pub tau: f64,
+    pub state: Vec<f64>,
+    pub control: Vec<f64>,
+}
+
+/// The interval ends and `per_gap` evenly spaced points between consecutive support points
+/// (τ0 = −1, the LG points, +1): where a polynomial that meets its bounds at the nodes
+/// overshoots. With one point per gap α still left its bound by 2 % of its range between
+/// them on the article's legs; with two, by at most 0.5 % (docs/decisions/0019).
+pub fn between_points(iv: &LgInterval, per_gap: usize) -> Vec<BetweenPoint> {
+    let mut s = iv.support.clone();
+    s.push(1.0);
+    let mut taus: Vec<f64> = s
+        .windows(2)
+        .flat_map(|w| {
+            (1..=per_gap).map(move |i| w[0] + (w[1] - w[0]) * i as f64 / (per_gap + 1) as f64)
+        })
+        .collect();
+    taus.push(-1.0);
+    taus.push(1.0);
+    taus.sort_by(f64::total_cmp);
+    taus.into_iter()
+        .map(|tau| BetweenPoint {
+            tau,
+            state: iv.state_basis(tau),
+            control: iv.control_basis(tau),
+        })
+        .collect()
 }
 
 impl<'a, P: OcpProblem> Transcription<'a, P> {
@@ -179,8 +221,8 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let m = p.n_controls();
         let n_path = p.n_path();
         assert!(
-            n <= MAX_DIM && m <= MAX_DIM && n_path <= MAX_DIM,
-            "dimensions above {MAX_DIM}"
+            n <= MAX_DIM && m <= MAX_DIM && n_path <= MAX_PATH,
+            "dimensions above {MAX_DIM} (path constraints above {MAX_PATH})"
         );
         let lay = Layout::new(n, m, mesh);
         let sx = p.state_scale();
@@ -236,7 +278,14 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             jg_pat: Vec::new(),
             hess_pairs: Vec::new(),
             block_vars: Vec::new(),
+            between: Vec::new(),
         };
+        tr.between = tr
+            .lay
+            .ivs
+            .iter()
+            .map(|iv| between_points(iv, BETWEEN_PER_GAP))
+            .collect();
         tr.probe_structure();
         tr
     }
@@ -385,7 +434,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             zd[i] = Dual64::from(*v);
         }
         let mut fd = [Dual64::from(0.0); MAX_DIM];
-        let mut gd = [Dual64::from(0.0); MAX_DIM];
+        let mut gd = [Dual64::from(0.0); MAX_PATH];
         for &c in cols {
             zd[c].eps = 1.0;
             self.fs(&zd[..nz], &mut fd);
@@ -411,7 +460,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         zd[a].eps1 = 1.0;
         zd[b].eps2 = 1.0;
         let mut fd = [HyperDual64::from(0.0); MAX_DIM];
-        let mut gd = [HyperDual64::from(0.0); MAX_DIM];
+        let mut gd = [HyperDual64::from(0.0); MAX_PATH];
         self.fs(&zd[..n + m], &mut fd);
         self.gs(&zd[..n + m], &mut gd);
         (

@@ -1,6 +1,6 @@
-//! Independent check of a solution: integrate ẋ = f(x, u(t)) from the initial state with the
-//! solution's own interpolated controls by Dormand–Prince 5(4) with step-size control
-//! (Hairer, Nørsett & Wanner, Solving ODEs I, §II.4–5), interval by interval.
+//! Dormand–Prince 5(4) with step-size control (Hairer, Nørsett & Wanner, Solving ODEs I,
+//! §II.4–5), and a generic problem's integration over its solution's control polynomials
+//! (the known-answer tests; a leg is checked as flown, src/flown.rs).
 
 use crate::problem::OcpProblem;
 use crate::solution::{GpmSolution, Trajectory};
@@ -12,11 +12,6 @@ pub struct IntegrationSettings {
     pub atol: f64,
     /// Longest step; also the spacing bound of the recorded grid.
     pub max_step: f64,
-    /// Clamp the interpolated controls to their bounds (an actuator would). Off by default:
-    /// the Gauss quadrature integrates the unclamped control polynomial exactly, so clamping
-    /// an overshooting interpolant between nodes (chattering singular arcs) makes the check
-    /// disagree with the transcription for reasons that are not transcription errors.
-    pub clamp_controls: bool,
 }
 
 impl Default for IntegrationSettings {
@@ -25,7 +20,6 @@ impl Default for IntegrationSettings {
             rtol: 1e-10,
             atol: 1e-9,
             max_step: 0.5,
-            clamp_controls: false,
         }
     }
 }
@@ -141,7 +135,6 @@ pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
 /// through the LG-node controls of each interval), restarting at interval boundaries where the control polynomial changes.
 /// Returns the recorded trajectory, controls filled in at each recorded time.
 pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSettings) -> Trajectory {
-    let ub = p.control_bounds();
     let n = p.n_states();
     let mut x = sol.intervals[0].x[0].clone();
     let mut out = Trajectory {
@@ -150,15 +143,7 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
         u: vec![vec![]],
     };
     for iv in &sol.intervals {
-        let ctrl = |t: f64| -> Vec<f64> {
-            let mut u = iv.control_at(t);
-            if s.clamp_controls {
-                for (ui, b) in u.iter_mut().zip(&ub) {
-                    *ui = b.clamp(*ui);
-                }
-            }
-            u
-        };
+        let ctrl = |t: f64| -> Vec<f64> { iv.control_at(t) };
         x = dopri5(
             |t, xs| {
                 let u = ctrl(t);

@@ -1,10 +1,11 @@
 //! Stage 3 in the pipeline: a leg's initial guess (SI, BI, VI, CI or CR from stage 1),
 //! its GPM solve, its verification, and the LEG output document of `uavmp leg`
-//! (docs/cli.md): nodes and ≤ 1 s samples in SI units and radians, columns named.
+//! (docs/cli.md): the solver's nodes, the flown control history and its ≤ 1 s samples in SI
+//! units and radians, columns named.
 
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-use uavmp_gpm::{InitialGuess, LegOptions, LegSolution, SolveStatus, Trajectory, solve_leg};
+use uavmp_gpm::{InitialGuess, LegOptions, LegSolution, Trajectory, solve_leg};
 use uavmp_model::{
     Aircraft, AircraftOverrides, CONTROL_NAMES, InputError, Obstacle, PathRequest, Problem,
     STATE_NAMES, State, StateRad, parse_json,
@@ -100,21 +101,43 @@ impl From<&Trajectory> for Series {
     }
 }
 
+/// The flown trajectory's checks (docs/cli.md "verification"): the control history
+/// integrated from the initial state by adaptive Runge–Kutta, checked on a 0.1-s grid.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VerificationOutput {
-    /// Distance of the integrated end point from the target (adaptive Runge–Kutta with the
-    /// solution's interpolated controls, from the initial state).
+    /// Distance of the flown end point from the target.
     pub final_position_error_m: f64,
     pub final_speed_error_mps: f64,
     pub final_course_error_deg: f64,
-    /// Worst excursion of a state beyond its bound on the dense grid (its unit: m, m/s, rad).
-    pub max_bound_violation: f64,
-    pub max_bound_violation_state: &'static str,
-    /// Worst overshoot of the interpolated controls between nodes.
-    pub max_control_overshoot: f64,
-    pub max_control_overshoot_control: &'static str,
-    /// Smallest true clearance from any dome on the dense grid; null without obstacles.
+    /// Worst miss of the next sample by a 1-s sample interval integrated from its sample.
+    pub max_sample_position_error_m: f64,
+    pub max_sample_speed_error_mps: f64,
+    /// Worst excursion of a state or control beyond its bounds on the grid.
+    pub worst_bound: BoundOutput,
+    /// Smallest true clearance from any dome of the mission on the grid; null without domes.
     pub min_obstacle_clearance_m: Option<f64>,
+    /// Every check passed; else `failures` says which, with numbers.
+    pub flyable: bool,
+    pub failures: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundOutput {
+    /// A state or control name, "none" when every value is inside.
+    pub name: &'static str,
+    /// Beyond the bound in the variable's unit (m, m/s, rad, rad/s, 1).
+    pub amount: f64,
+    pub share_of_range: f64,
+    pub t_s: f64,
+}
+
+/// What is flown: piecewise-constant controls, `control[i]` from `t_s[i]` to `t_s[i+1]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControlHistoryOutput {
+    /// Always "previous" (zero-order hold: the value at the last breakpoint at or before t).
+    pub interpolation: &'static str,
+    pub t_s: Vec<f64>,
+    pub control: Vec<Vec<f64>>,
 }
 
 /// The LEG output document.
@@ -134,8 +157,11 @@ pub struct LegOutput {
     pub mesh: String,
     pub state_names: [&'static str; 8],
     pub control_names: [&'static str; 3],
+    /// The solver's collocation nodes (its own states and controls).
     pub nodes: Series,
+    /// The flown trajectory at ≤ 1-s samples: states integrated over `control_history`.
     pub samples: Series,
+    pub control_history: ControlHistoryOutput,
     pub verification: VerificationOutput,
     /// The flight's character (the article's findings): dive, top speed, throttle, end speed.
     pub flight: FlightSummary,
@@ -147,14 +173,6 @@ pub struct FlightSummary {
     pub max_speed_mps: f64,
     pub full_throttle_share: f64,
     pub end_speed_mps: f64,
-}
-
-pub fn status_name(s: &SolveStatus) -> &'static str {
-    match s {
-        SolveStatus::Converged => "converged",
-        SolveStatus::IterationLimit => "iteration_limit",
-        SolveStatus::Infeasible { .. } => "infeasible",
-    }
 }
 
 fn to_gpm_guess(g: &TimedGuess) -> InitialGuess {
@@ -222,15 +240,10 @@ impl LegRun {
     pub fn output(&self) -> LegOutput {
         let s = &self.solution;
         let v = &s.verification;
+        let (status, reason) = s.status();
         LegOutput {
-            status: status_name(&s.gpm.status),
-            reason: match &s.gpm.status {
-                SolveStatus::Infeasible { reason } => Some(reason.clone()),
-                SolveStatus::IterationLimit => {
-                    Some("the SQP iteration limit was reached before convergence".into())
-                }
-                SolveStatus::Converged => None,
-            },
+            status,
+            reason,
             t_f_s: s.gpm.t_f,
             iterations: s.gpm.stats.qps,
             solve_ms: self.solve_ms,
@@ -245,19 +258,30 @@ impl LegRun {
             state_names: STATE_NAMES,
             control_names: CONTROL_NAMES,
             nodes: Series::from(&s.gpm.nodes()),
-            samples: Series::from(&s.gpm.resample(1.0)),
+            samples: Series::from(&v.samples),
+            control_history: ControlHistoryOutput {
+                interpolation: "previous",
+                t_s: v.history.t_s.clone(),
+                control: v.history.u.clone(),
+            },
             verification: VerificationOutput {
                 final_position_error_m: v.end_position_error_m,
                 final_speed_error_mps: v.end_speed_error_mps,
                 final_course_error_deg: v.end_course_error_rad.to_degrees(),
-                max_bound_violation: v.worst_state_bound_violation.1,
-                max_bound_violation_state: v.worst_state_bound_violation.0,
-                max_control_overshoot: v.worst_control_overshoot.1,
-                max_control_overshoot_control: v.worst_control_overshoot.0,
+                max_sample_position_error_m: v.max_sample_position_error_m,
+                max_sample_speed_error_mps: v.max_sample_speed_error_mps,
+                worst_bound: BoundOutput {
+                    name: v.worst_bound.name,
+                    amount: v.worst_bound.amount,
+                    share_of_range: v.worst_bound.share,
+                    t_s: v.worst_bound.t_s,
+                },
                 min_obstacle_clearance_m: v
                     .min_obstacle_clearance_m
                     .is_finite()
                     .then_some(v.min_obstacle_clearance_m),
+                flyable: v.flyable(),
+                failures: v.failures.clone(),
             },
             flight: FlightSummary {
                 dive_below_start_m: s.summary.min_altitude_below_start_m,
