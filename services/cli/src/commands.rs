@@ -86,11 +86,27 @@ pub fn assign(problem: &Path) -> Result<()> {
     print_json(&out)
 }
 
-pub fn leg(request: &Path) -> Result<()> {
+/// A result was written, but a leg in it is not converged: exit code 3.
+#[derive(Debug, thiserror::Error)]
+#[error("{0} (the result is written; --allow-partial exits 0)")]
+pub struct NotConverged(pub String);
+
+/// `Err(NotConverged)` when `converged` is false and partial results are not allowed.
+pub fn partial(converged: bool, allow_partial: bool) -> Result<()> {
+    if converged || allow_partial {
+        Ok(())
+    } else {
+        Err(NotConverged("not every leg converged to a flyable trajectory".into()).into())
+    }
+}
+
+/// Prints the leg; whether it converged.
+pub fn leg(request: &Path) -> Result<bool> {
     let text = read_text(request)?;
     let req = LegRequest::parse(&request.display().to_string(), &text)?;
     let out = run_leg_request(&req)?;
-    print_json(&out)
+    print_json(&out)?;
+    Ok(out.status == "converged")
 }
 
 fn load_or_default(mission: Option<&Path>) -> Result<Mission> {
@@ -100,7 +116,8 @@ fn load_or_default(mission: Option<&Path>) -> Result<Mission> {
     })
 }
 
-pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Result<()> {
+/// Plans and writes the result; whether every leg converged.
+pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Result<bool> {
     let Some(guess) = GuessKind::parse(guess) else {
         bail!(InputError::single(
             "--guess",
@@ -211,7 +228,7 @@ pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Resul
     );
     if !r.all_legs_converged {
         println!(
-            "  NOT ALL LEGS CONVERGED: those legs carry their CBC path as fallback in the result."
+            "  NOT ALL LEGS CONVERGED to a flyable trajectory: their status and reason say why; they carry their CBC path as fallback in the result."
         );
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -228,5 +245,5 @@ pub fn plan(mission: Option<&Path>, out: &Path, seed: u64, guess: &str) -> Resul
         file.display(),
         r.legs.len()
     );
-    Ok(())
+    Ok(r.all_legs_converged)
 }

@@ -1,5 +1,6 @@
 //! `uavmp`: the command-line front of the planner. Parses arguments and calls the stage
-//! libraries; input problems exit with code 2 and a message naming the field.
+//! libraries; input problems exit with code 2 and a message naming the field, a result with
+//! a leg that is not converged with code 3 (unless --allow-partial).
 
 mod commands;
 mod experiment;
@@ -35,6 +36,9 @@ enum Command {
         /// Initial guess of every leg: si, bi, vi, ci or cr.
         #[arg(long, default_value = "ci")]
         guess: String,
+        /// Exit 0 even when a leg is not converged (the result says so either way).
+        #[arg(long)]
+        allow_partial: bool,
     },
     /// Stage 1: the CBC edge-cost graph of a mission.
     Edges {
@@ -51,7 +55,12 @@ enum Command {
     /// Stage 2: solve a PROBLEM file (as `uavmp edges --problem` writes it).
     Assign { problem: PathBuf },
     /// Stage 3 for one leg: `{"from", "to", "obstacles", "aircraft", "initial_guess", "nodes"}`.
-    Leg { request: PathBuf },
+    Leg {
+        request: PathBuf,
+        /// Exit 0 even when the leg is not converged.
+        #[arg(long)]
+        allow_partial: bool,
+    },
     /// The article's experiments with tables and figures.
     Experiment {
         #[command(subcommand)]
@@ -67,6 +76,9 @@ enum Command {
         /// Folder for the result with --wait [default: out].
         #[arg(long, requires = "wait")]
         out: Option<PathBuf>,
+        /// With --wait: exit 0 even when a leg is not converged.
+        #[arg(long, requires = "wait")]
+        allow_partial: bool,
         #[command(flatten)]
         zenoh: remote::ZenohOpts,
     },
@@ -94,7 +106,9 @@ fn main() -> ExitCode {
             out,
             seed,
             guess,
-        } => commands::plan(mission.as_deref(), &out, seed, &guess),
+            allow_partial,
+        } => commands::plan(mission.as_deref(), &out, seed, &guess)
+            .and_then(|all| commands::partial(all, allow_partial)),
         Command::Edges {
             mission,
             problem,
@@ -102,14 +116,19 @@ fn main() -> ExitCode {
         } => commands::edges(&mission, problem, no_samples),
         Command::Path { request } => commands::path(&request),
         Command::Assign { problem } => commands::assign(&problem),
-        Command::Leg { request } => commands::leg(&request),
+        Command::Leg {
+            request,
+            allow_partial,
+        } => commands::leg(&request).and_then(|ok| commands::partial(ok, allow_partial)),
         Command::Experiment { which } => experiment::run(which),
         Command::Submit {
             mission,
             wait,
             out,
+            allow_partial,
             zenoh,
-        } => remote::submit(&mission, wait, out.as_deref(), &zenoh),
+        } => remote::submit(&mission, wait, out.as_deref(), &zenoh)
+            .and_then(|all| commands::partial(all, allow_partial)),
         Command::Status { id, zenoh } => remote::status(&id, &zenoh),
         Command::Result { id, out, zenoh } => remote::result(&id, out.as_deref(), &zenoh),
     };
@@ -119,6 +138,8 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<uavmp_model::InputError>().is_some() {
                 ExitCode::from(2)
+            } else if e.downcast_ref::<commands::NotConverged>().is_some() {
+                ExitCode::from(3)
             } else {
                 ExitCode::FAILURE
             }

@@ -60,7 +60,9 @@ fn error_of(v: &Value) -> Option<&str> {
     v.get("error").and_then(Value::as_str)
 }
 
-pub fn submit(mission: &Path, wait: bool, out: Option<&Path>, z: &ZenohOpts) -> Result<()> {
+/// Submits; with `wait`, writes the result and says whether every leg converged (true
+/// without `wait`).
+pub fn submit(mission: &Path, wait: bool, out: Option<&Path>, z: &ZenohOpts) -> Result<bool> {
     let bytes = std::fs::read(mission).map_err(|e| {
         InputError::single(
             &mission.display().to_string(),
@@ -84,7 +86,7 @@ pub fn submit(mission: &Path, wait: bool, out: Option<&Path>, z: &ZenohOpts) -> 
         .to_string();
     println!("{id}");
     if !wait {
-        return Ok(());
+        return Ok(true);
     }
     let events = s
         .declare_subscriber(keys::events(&id))
@@ -120,7 +122,8 @@ pub fn submit(mission: &Path, wait: bool, out: Option<&Path>, z: &ZenohOpts) -> 
         while let Ok(Some(_)) = events.try_recv() {}
     }
     eprintln!();
-    fetch_result(&s, &id, Some(out.unwrap_or(Path::new("out"))), z)
+    let v = fetch_result(&s, &id, Some(out.unwrap_or(Path::new("out"))), z)?;
+    Ok(v["all_legs_converged"].as_bool() == Some(true))
 }
 
 fn progress_bar(state: &str, done: usize, total: usize, elapsed: Duration) {
@@ -164,17 +167,18 @@ pub fn result(id: &str, out: Option<&Path>, z: &ZenohOpts) -> Result<()> {
         ));
     }
     let s = z.session()?;
-    fetch_result(&s, id, out, z)
+    fetch_result(&s, id, out, z).map(|_| ())
 }
 
-fn fetch_result(s: &zenoh::Session, id: &str, out: Option<&Path>, z: &ZenohOpts) -> Result<()> {
+/// Prints the result, or writes it into `out`; the result document.
+fn fetch_result(s: &zenoh::Session, id: &str, out: Option<&Path>, z: &ZenohOpts) -> Result<Value> {
     let v = ask(s, &keys::result(id), Vec::new(), z.timeout())?;
     if let Some(e) = error_of(&v) {
         bail!("{e}");
     }
     let Some(dir) = out else {
         println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+        return Ok(v);
     };
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let file = dir.join("result.json");
@@ -191,7 +195,7 @@ fn fetch_result(s: &zenoh::Session, id: &str, out: Option<&Path>, z: &ZenohOpts)
         file.display(),
         legs.len()
     );
-    Ok(())
+    Ok(v)
 }
 
 /// The CSV of `uavmp plan` (`t_s`, states, controls) from a leg's JSON.
