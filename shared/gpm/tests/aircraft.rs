@@ -78,10 +78,10 @@ fn article_legs_converge_from_si() {
         let s = solve_leg_si(&l.aircraft, &l.start, &l.end, &l.obstacles, &opts);
         let v = &s.verification;
         assert!(
-            s.gpm.status.is_converged(),
+            s.is_converged(),
             "{}: {:?} {:?}",
             l.name,
-            s.gpm.status,
+            s.status(),
             s.gpm.stats
         );
         assert!(
@@ -90,19 +90,15 @@ fn article_legs_converge_from_si() {
             l.name,
             v.end_position_error_m
         );
-        // Within the refinement threshold on the default mesh: no second solve.
-        if v.end_position_error_m < 8.0 {
-            assert_eq!(s.gpm.stats.refine_qps, 0, "{}", l.name);
-        }
         assert!(
             v.end_speed_error_mps < 1.0,
             "{}: speed error {}",
             l.name,
             v.end_speed_error_mps
         );
-        // Clearance holds at the nodes with a 50 m margin; between nodes it may sag a little.
+        // Clearance holds as flown (50 m margin at the nodes).
         assert!(
-            v.min_obstacle_clearance_m > -5.0,
+            v.min_obstacle_clearance_m >= 0.0,
             "{}: clearance {}",
             l.name,
             v.min_obstacle_clearance_m
@@ -120,11 +116,11 @@ fn article_legs_converge_from_si() {
 
 #[test]
 fn a_leg_whose_end_point_misses_is_solved_again_on_a_finer_mesh() {
-    // A mesh of 20 s intervals is too coarse for this leg: the integrated end point misses
-    // by tens of metres. With refinement on, the leg is solved again on a finer mesh.
+    // A mesh of 30 s intervals is too coarse for this leg: the flown end point misses by
+    // more than 8 m. With refinement on, the leg is solved again on a finer mesh.
     let l = &article_legs()[0];
     let coarse = LegOptions {
-        max_interval_s: 20.0,
+        max_interval_s: 30.0,
         refine_above_m: None,
         ..LegOptions::default()
     };

@@ -35,14 +35,24 @@ struct History {
 
 impl History {
     fn at(&self, t: f64) -> &[f64] {
-        let i = self.t.partition_point(|&b| b <= t).clamp(1, self.t.len() - 1) - 1;
+        let i = self
+            .t
+            .partition_point(|&b| b <= t)
+            .clamp(1, self.t.len() - 1)
+            - 1;
         &self.u[i]
     }
     /// RK4 from (t0, x0) to t1 in steps ≤ 0.005 s that end on every breakpoint.
     fn fly(&self, ac: &Aircraft, x0: &[f64], t0: f64, t1: f64) -> Vec<f64> {
-        let mut stops: Vec<f64> = self.t.iter().cloned().filter(|b| *b > t0 && *b < t1).collect();
+        let mut stops: Vec<f64> = self
+            .t
+            .iter()
+            .cloned()
+            .filter(|b| *b > t0 && *b < t1)
+            .collect();
         stops.push(t1);
-        let f = |x: &[f64], u: &[f64]| ac.state_derivative(&x.try_into().unwrap(), &[u[0], u[1], u[2]]);
+        let f =
+            |x: &[f64], u: &[f64]| ac.state_derivative(&x.try_into().unwrap(), &[u[0], u[1], u[2]]);
         let mut x = x0.to_vec();
         let mut t = t0;
         for s in stops {
@@ -67,9 +77,24 @@ impl History {
     }
 }
 
-fn check(name: &str, ac: &Aircraft, from: &StateRad, to: &StateRad, domes: &[Obstacle], cbc: Option<&PlannedPath>) {
-    let run = solve_leg_from(GuessKind::Ci, from, to, domes, ac, cbc, &LegOptions::default())
-        .expect("a guess");
+fn check(
+    name: &str,
+    ac: &Aircraft,
+    from: &StateRad,
+    to: &StateRad,
+    domes: &[Obstacle],
+    cbc: Option<&PlannedPath>,
+) {
+    let run = solve_leg_from(
+        GuessKind::Ci,
+        from,
+        to,
+        domes,
+        ac,
+        cbc,
+        &LegOptions::default(),
+    )
+    .expect("a guess");
     let doc: Value = serde_json::from_str(&serde_json::to_string(&run.output()).unwrap()).unwrap();
     assert_eq!(doc["status"], "converged", "{name}: {}", doc["reason"]);
     let ch = &doc["control_history"];
@@ -79,7 +104,10 @@ fn check(name: &str, ac: &Aircraft, from: &StateRad, to: &StateRad, domes: &[Obs
         u: rows(&ch["control"]),
     };
     let t_f = doc["t_f_s"].as_f64().unwrap();
-    assert!((h.t[h.t.len() - 1] - t_f).abs() < 1e-9, "{name}: history ends at t_f");
+    assert!(
+        (h.t[h.t.len() - 1] - t_f).abs() < 1e-9,
+        "{name}: history ends at t_f"
+    );
     let st = rows(&doc["samples"]["state"]);
     let ts = nums(&doc["samples"]["t_s"]);
     // The samples start at the leg's start state.
@@ -89,11 +117,18 @@ fn check(name: &str, ac: &Aircraft, from: &StateRad, to: &StateRad, domes: &[Obs
     }
     // Every 1-s sample interval from its sample.
     for i in 0..ts.len() - 1 {
-        assert!(ts[i + 1] - ts[i] <= 1.0 + 1e-9, "{name}: samples ≤ 1 s apart");
+        assert!(
+            ts[i + 1] - ts[i] <= 1.0 + 1e-9,
+            "{name}: samples ≤ 1 s apart"
+        );
         let x = h.fly(ac, &st[i], ts[i], ts[i + 1]);
         let n = &st[i + 1];
         let dp = ((x[0] - n[0]).powi(2) + (x[1] - n[1]).powi(2) + (x[2] - n[2]).powi(2)).sqrt();
-        assert!(dp <= 1.0 && (x[3] - n[3]).abs() <= 0.05, "{name}: sample {i}: {dp} m, {} m/s", x[3] - n[3]);
+        assert!(
+            dp <= 1.0 && (x[3] - n[3]).abs() <= 0.05,
+            "{name}: sample {i}: {dp} m, {} m/s",
+            x[3] - n[3]
+        );
     }
     // The whole leg on a 0.1-s grid: bounds within 0.5 % of their range, clearance.
     let sb = [
@@ -108,7 +143,8 @@ fn check(name: &str, ac: &Aircraft, from: &StateRad, to: &StateRad, domes: &[Obs
         (1, -ac.roll_rate_max_rps, ac.roll_rate_max_rps),
         (2, ac.throttle_min, ac.throttle_max),
     ];
-    let within = |v: f64, lo: f64, hi: f64| v >= lo - 0.005 * (hi - lo) && v <= hi + 0.005 * (hi - lo);
+    let within =
+        |v: f64, lo: f64, hi: f64| v >= lo - 0.005 * (hi - lo) && v <= hi + 0.005 * (hi - lo);
     for u in &h.u {
         for &(k, lo, hi) in &cb {
             assert!(within(u[k], lo, hi), "{name}: control {k} = {}", u[k]);
@@ -117,18 +153,31 @@ fn check(name: &str, ac: &Aircraft, from: &StateRad, to: &StateRad, domes: &[Obs
     let mut x = st[0].clone();
     let steps = (t_f / 0.1).ceil() as usize;
     for i in 0..steps {
-        let (a, b) = (t_f * i as f64 / steps as f64, t_f * (i + 1) as f64 / steps as f64);
+        let (a, b) = (
+            t_f * i as f64 / steps as f64,
+            t_f * (i + 1) as f64 / steps as f64,
+        );
         x = h.fly(ac, &x, a, b);
         for &(k, lo, hi) in &sb {
-            assert!(within(x[k], lo, hi), "{name}: state {k} = {} at {b:.1} s", x[k]);
+            assert!(
+                within(x[k], lo, hi),
+                "{name}: state {k} = {} at {b:.1} s",
+                x[k]
+            );
         }
         for o in domes {
-            assert!(o.clearance([x[0], x[1], x[2]]) >= 0.0, "{name}: inside a dome at {b:.1} s");
+            assert!(
+                o.clearance([x[0], x[1], x[2]]) >= 0.0,
+                "{name}: inside a dome at {b:.1} s"
+            );
         }
     }
     let e = [to.x, to.y, to.h];
     let miss = ((x[0] - e[0]).powi(2) + (x[1] - e[1]).powi(2) + (x[2] - e[2]).powi(2)).sqrt();
-    assert!(miss <= 12.0 && (x[3] - to.v).abs() <= 0.5, "{name}: end misses by {miss} m");
+    assert!(
+        miss <= 12.0 && (x[3] - to.v).abs() <= 0.5,
+        "{name}: end misses by {miss} m"
+    );
 }
 
 #[test]
@@ -144,15 +193,36 @@ fn mission_leg(m: &Mission, uav: u32, from: Node, to: Node) {
     let e = plan_leg_edge(m, uav, from, to).expect("the edge");
     let path = e.result.as_ref().expect("a CBC path");
     let ac = m.aircraft_type(&e.spec.aircraft);
-    check(&format!("{}: {from} → {to}", m.name), &ac, &e.spec.from_state, &e.spec.to_state, &m.obstacles, Some(path));
+    check(
+        &format!("{}: {from} → {to}", m.name),
+        &ac,
+        &e.spec.from_state,
+        &e.spec.to_state,
+        &m.obstacles,
+        Some(path),
+    );
 }
 
 #[test]
 fn legs_of_missions_with_many_domes_fly_as_exported() {
-    let big = random_mission(&RandomMissionSpec { uavs: 3, targets: 220, obstacles: 48, seed: 7 });
+    let big = random_mission(&RandomMissionSpec {
+        uavs: 3,
+        targets: 220,
+        obstacles: 48,
+        seed: 7,
+    });
     assert_eq!((big.targets.len(), big.obstacles.len()), (220, 48));
     mission_leg(&big, 1, Node::Entry(1), Node::Target(1));
-    let domes = random_mission(&RandomMissionSpec { uavs: 2, targets: 8, obstacles: 256, seed: 3 });
-    assert_eq!(domes.obstacles.len(), 256, "the generator placed every dome");
+    let domes = random_mission(&RandomMissionSpec {
+        uavs: 2,
+        targets: 8,
+        obstacles: 256,
+        seed: 3,
+    });
+    assert_eq!(
+        domes.obstacles.len(),
+        256,
+        "the generator placed every dome"
+    );
     mission_leg(&domes, 1, Node::Entry(1), Node::Target(2));
 }
