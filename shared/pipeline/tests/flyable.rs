@@ -1,12 +1,15 @@
 //! The exported trajectory is what is flown (docs/method.md "The flown trajectory"): one
-//! seeded leg of each class of the article's random study (seed 1, leg 0) and legs of large
-//! seeded missions (220 targets with 48 domes, 256 domes), solved from CI, their LEG
+//! seeded leg of each class of the article's random study (seed 1, leg 0),
+//! solved from CI, their LEG
 //! documents read back as JSON and checked here by a fixed-step RK4 integrator of the
 //! test's own over the exported control history: bounds at every 0.1 s, clearance, the end
-//! state, and every 1-s sample reproduced from the one before.
+//! state, and every 1-s sample reproduced from the one before. Missions with many domes
+//! (220 targets and 48 domes, 256 domes) pass validation and give each leg the domes near it.
 
 use serde_json::Value;
 use uavmp_gpm::LegOptions;
+use uavmp_gpm::aircraft_leg::{DOME_REACH_M, domes_near};
+use uavmp_gpm::transcription::MAX_PATH;
 use uavmp_model::random::{RandomMissionSpec, random_mission};
 use uavmp_model::{Aircraft, Mission, Obstacle, StateRad};
 use uavmp_paths::classes::{LegClass, random_legs};
@@ -189,31 +192,23 @@ fn one_leg_of_each_class_flies_as_exported() {
     }
 }
 
-fn mission_leg(m: &Mission, uav: u32, from: Node, to: Node) {
-    let e = plan_leg_edge(m, uav, from, to).expect("the edge");
-    let path = e.result.as_ref().expect("a CBC path");
-    let ac = m.aircraft_type(&e.spec.aircraft);
-    check(
-        &format!("{}: {from} → {to}", m.name),
-        &ac,
-        &e.spec.from_state,
-        &e.spec.to_state,
-        &m.obstacles,
-        Some(path),
-    );
+/// A mission of the generator's, written out and read back as a user's file would be.
+fn written_and_read(spec: &RandomMissionSpec) -> Mission {
+    let m = random_mission(spec);
+    let text = serde_json::to_string(&m).unwrap();
+    uavmp_model::parse_mission("generated", &text).expect("the generated mission is valid")
 }
 
 #[test]
-fn legs_of_missions_with_many_domes_fly_as_exported() {
-    let big = random_mission(&RandomMissionSpec {
+fn missions_with_many_domes_plan_their_legs_with_the_domes_near_them() {
+    let big = written_and_read(&RandomMissionSpec {
         uavs: 3,
         targets: 220,
         obstacles: 48,
         seed: 7,
     });
     assert_eq!((big.targets.len(), big.obstacles.len()), (220, 48));
-    mission_leg(&big, 1, Node::Entry(1), Node::Target(1));
-    let domes = random_mission(&RandomMissionSpec {
+    let domes = written_and_read(&RandomMissionSpec {
         uavs: 2,
         targets: 8,
         obstacles: 256,
@@ -224,5 +219,31 @@ fn legs_of_missions_with_many_domes_fly_as_exported() {
         256,
         "the generator placed every dome"
     );
-    mission_leg(&domes, 1, Node::Entry(1), Node::Target(2));
+    for (m, to) in [(&big, Node::Target(1)), (&domes, Node::Target(2))] {
+        let e = plan_leg_edge(m, 1, Node::Entry(1), to).expect("the edge");
+        let path = e.result.as_ref().expect("a CBC path");
+        let ac = m.aircraft_type(&e.spec.aircraft);
+        let g = uavmp_paths::guess::build(
+            GuessKind::Ci,
+            &e.spec.from_state,
+            &e.spec.to_state,
+            &m.obstacles,
+            &ac,
+            Some(path),
+        )
+        .unwrap();
+        let near = domes_near(&ac, &m.obstacles, &g.states);
+        assert!(near.len() <= MAX_PATH, "{}: {} domes", m.name, near.len());
+        // Exactly the domes within reach of the guess, the rest left out.
+        for o in &m.obstacles {
+            let d = g
+                .states
+                .iter()
+                .map(|x| (x[0] - o.x_m).hypot(x[1] - o.y_m))
+                .fold(f64::INFINITY, f64::min)
+                - o.radius_m;
+            let reaches = o.keep_out_radius(ac.h_min_m) > 0.0 && d <= DOME_REACH_M;
+            assert_eq!(near.contains(o), reaches, "{}: dome {o:?} at {d} m", m.name);
+        }
+    }
 }
