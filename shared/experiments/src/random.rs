@@ -48,8 +48,7 @@ impl Default for RandomOptions {
     }
 }
 
-pub const SAMPLES_HEADER: &str =
-    "class,leg,guess,guess_ms,guess_length_m,status,t_f_s,qps,gpm_ms,end_error_m,flown_length_m";
+pub const SAMPLES_HEADER: &str = "class,leg,guess,guess_ms,guess_length_m,status,t_f_s,qps,gpm_ms,end_error_m,flown_length_m,end_speed_error_mps,worst_bound,worst_bound_share,sample_error_m,sample_speed_error_mps";
 
 /// One row of `samples.csv`.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,12 +64,18 @@ pub struct Sample {
     pub gpm_ms: f64,
     pub end_error_m: f64,
     pub flown_length_m: f64,
+    /// The flown trajectory's checks (docs/cli.md "verification").
+    pub end_speed_error_mps: f64,
+    pub worst_bound: String,
+    pub worst_bound_share: f64,
+    pub sample_error_m: f64,
+    pub sample_speed_error_mps: f64,
 }
 
 impl Sample {
     fn csv(&self) -> String {
         format!(
-            "{},{},{},{:.4},{:.3},{},{:.9},{},{:.3},{:.4},{:.3}",
+            "{},{},{},{:.4},{:.3},{},{:.9},{},{:.3},{:.4},{:.3},{:.5},{},{:.6},{:.6},{:.7}",
             self.class,
             self.leg,
             self.guess,
@@ -81,13 +86,18 @@ impl Sample {
             self.qps,
             self.gpm_ms,
             self.end_error_m,
-            self.flown_length_m
+            self.flown_length_m,
+            self.end_speed_error_mps,
+            self.worst_bound,
+            self.worst_bound_share,
+            self.sample_error_m,
+            self.sample_speed_error_mps
         )
     }
 
     fn parse(line: &str) -> Option<Sample> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 11 {
+        if f.len() != 16 {
             return None;
         }
         Some(Sample {
@@ -102,6 +112,11 @@ impl Sample {
             gpm_ms: f[8].parse().ok()?,
             end_error_m: f[9].parse().ok()?,
             flown_length_m: f[10].parse().ok()?,
+            end_speed_error_mps: f[11].parse().ok()?,
+            worst_bound: f[12].into(),
+            worst_bound_share: f[13].parse().ok()?,
+            sample_error_m: f[14].parse().ok()?,
+            sample_speed_error_mps: f[15].parse().ok()?,
         })
     }
 
@@ -145,6 +160,11 @@ fn run_sample(
             gpm_ms: 0.0,
             end_error_m: f64::NAN,
             flown_length_m: f64::NAN,
+            end_speed_error_mps: f64::NAN,
+            worst_bound: "none".into(),
+            worst_bound_share: f64::NAN,
+            sample_error_m: f64::NAN,
+            sample_speed_error_mps: f64::NAN,
         };
     };
     let guess_length_m = guess.length_m;
@@ -162,6 +182,11 @@ fn run_sample(
         gpm_ms: run.solve_ms,
         end_error_m: out.verification.final_position_error_m,
         flown_length_m: run.flown_length_m(),
+        end_speed_error_mps: out.verification.final_speed_error_mps,
+        worst_bound: out.verification.worst_bound.name.into(),
+        worst_bound_share: out.verification.worst_bound.share_of_range,
+        sample_error_m: out.verification.max_sample_position_error_m,
+        sample_speed_error_mps: out.verification.max_sample_speed_error_mps,
     }
 }
 
@@ -180,7 +205,10 @@ pub fn run_random(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RandomReport, ExperimentError> {
     std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    // `samples_format` 2: the flown trajectory's columns (a folder of format-1 rows is
+    // refused rather than mixed with them).
     let config = serde_json::json!({
+        "samples_format": 2,
         "samples_per_class": opts.samples_per_class,
         "seed": opts.seed,
         "guesses": opts.guesses.iter().map(|g| g.name()).collect::<Vec<_>>(),
@@ -385,6 +413,50 @@ pub fn write_tables(out: &Path, samples: &[Sample]) -> Result<Vec<PathBuf>, Expe
     .unwrap();
     let f = out.join("table5.csv");
     crate::write_text(&f, &t5)?;
+    files.push(f);
+
+    // The flown trajectories from CI, per class.
+    let mut fl = String::from(
+        "class,legs,converged,not_flyable,end_error_median_m,end_error_max_m,end_speed_error_max_mps,worst_bound_share_max,sample_error_max_m,sample_speed_error_max_mps,gpm_median_ms,gpm_mean_ms\n",
+    );
+    let mut groups: Vec<(String, Vec<&Sample>)> = classes
+        .iter()
+        .map(|c| {
+            let v = samples
+                .iter()
+                .filter(|s| s.guess == "ci" && &s.class == c)
+                .collect();
+            (c.clone(), v)
+        })
+        .collect();
+    groups.push((
+        "all".into(),
+        samples.iter().filter(|s| s.guess == "ci").collect(),
+    ));
+    for (c, v) in groups.iter().filter(|(_, v)| !v.is_empty()) {
+        let col = |f: fn(&Sample) -> f64| -> Vec<f64> {
+            v.iter().map(|s| f(s)).filter(|x| x.is_finite()).collect()
+        };
+        let max = |x: Vec<f64>| x.into_iter().fold(f64::NAN, f64::max);
+        writeln!(
+            fl,
+            "{c},{},{},{},{:.3},{:.3},{:.4},{:.5},{:.5},{:.6},{:.1},{:.1}",
+            v.len(),
+            v.iter().filter(|s| s.converged()).count(),
+            v.iter().filter(|s| s.status == "not_flyable").count(),
+            median(&col(|s| s.end_error_m)),
+            max(col(|s| s.end_error_m)),
+            max(col(|s| s.end_speed_error_mps)),
+            max(col(|s| s.worst_bound_share)),
+            max(col(|s| s.sample_error_m)),
+            max(col(|s| s.sample_speed_error_mps)),
+            median(&col(|s| s.gpm_ms)),
+            mean(&col(|s| s.gpm_ms)),
+        )
+        .unwrap();
+    }
+    let f = out.join("flown.csv");
+    crate::write_text(&f, &fl)?;
     files.push(f);
 
     // Best optimum per leg.

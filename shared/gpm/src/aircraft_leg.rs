@@ -100,6 +100,17 @@ impl OcpProblem for AircraftLeg {
         let r = self.radius(o);
         (x[X] - o.x_m).hypot(x[Y] - o.y_m) <= 2.0 * r
     }
+    /// α, μ and the controls: their polynomials overshot between the nodes (bang–bang rate
+    /// arcs, a chattering throttle). h, V and γ are smooth; rows for them doubled the
+    /// median solve time (the V_max arc makes them degenerate) while V, the worst, stayed
+    /// within 0.48 % of its range without them (decision 0019).
+    fn bounded_between_nodes(&self) -> Vec<bool> {
+        let mut b = vec![false; 8 + 3];
+        for i in [ALPHA, MU, 8, 9, 10] {
+            b[i] = true;
+        }
+        b
+    }
     fn state_bounds(&self) -> Vec<Bound> {
         let a = &self.aircraft;
         vec![
@@ -656,7 +667,6 @@ pub fn solve_leg(
     // start, and those rows make its QPs slower.
     let fast = SqpSettings {
         between_margin: -1.0,
-        control_continuity: false,
         ..opts.sqp.clone()
     };
     if let Some(h) = opts.coarse_start_interval_s {

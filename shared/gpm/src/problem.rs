@@ -57,6 +57,11 @@ pub trait OcpProblem: Sync {
     fn path_relevant(&self, _i: usize, _x: &[f64]) -> bool {
         true
     }
+    /// Which states, then controls, have their polynomials bounded between the nodes too
+    /// (`SqpSettings::between_margin`); all by default.
+    fn bounded_between_nodes(&self) -> Vec<bool> {
+        vec![true; self.n_states() + self.n_controls()]
+    }
     fn state_bounds(&self) -> Vec<Bound>;
     fn control_bounds(&self) -> Vec<Bound>;
     fn tf_bound(&self) -> Bound;

@@ -56,8 +56,6 @@ pub struct SqpSettings {
     /// the nodes too (`transcription::between_points`); a row is added where the value lies
     /// within this fraction of the bound's range from the bound (+∞: every row; 0: none).
     pub between_margin: f64,
-    /// The control polynomials of adjacent intervals meet at their common boundary.
-    pub control_continuity: bool,
     pub verbose: bool,
 }
 
@@ -80,7 +78,6 @@ impl Default for SqpSettings {
             control_penalty: Vec::new(),
             active_set_qps: true,
             between_margin: 0.25,
-            control_continuity: true,
             verbose: false,
         }
     }
@@ -555,26 +552,6 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 row += 1;
             }
         }
-        if s.control_continuity {
-            // The control polynomials meet at interval boundaries: u_j(τ=1) = u_{j+1}(τ=−1).
-            for j in 0..lay.ivs.len().saturating_sub(1) {
-                let (left, right) = (&self.between[j], &self.between[j + 1]);
-                let (l, r) = (&left[left.len() - 1].control, &right[0].control);
-                for i in 0..m {
-                    let mut gap = 0.0;
-                    for (k, w) in l.iter().enumerate() {
-                        a.push(row, lay.u(j, k + 1) + i, *w);
-                        gap += w * z[lay.u(j, k + 1) + i];
-                    }
-                    for (k, w) in r.iter().enumerate() {
-                        a.push(row, lay.u(j + 1, k + 1) + i, -w);
-                        gap -= w * z[lay.u(j + 1, k + 1) + i];
-                    }
-                    b.push(-gap);
-                    row += 1;
-                }
-            }
-        }
         let m_eq = row;
         // Path rows for the nodes where the problem says they matter.
         let mut path_rows = Vec::new();
@@ -637,7 +614,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 let key = |var: usize| (1u64 << 61) | ((((j * 64 + pi) * 64 + var) as u64) << 1);
                 for i in 0..n {
                     // τ = −1 is the support point X0 itself, bounded as a variable.
-                    if pt.tau == -1.0 {
+                    if pt.tau == -1.0 || !self.between_vars[i] {
                         continue;
                     }
                     let bd = self.bounds[lay.x(j, 1) + i];
@@ -649,6 +626,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                     add(&mut vars, bd, key(i), &mut a, &mut b, &mut row);
                 }
                 for i in 0..m {
+                    if !self.between_vars[n + i] {
+                        continue;
+                    }
                     let bd = self.bounds[lay.u(j, 1) + i];
                     let mut vars = pt
                         .control

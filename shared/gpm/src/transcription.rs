@@ -179,6 +179,8 @@ pub struct Transcription<'a, P: OcpProblem> {
     /// Per interval, the points between and beyond its nodes where the state and control
     /// polynomials are held within their bounds too ([`Transcription::between_points`]).
     pub between: Vec<Vec<BetweenPoint>>,
+    /// Which states, then controls, are bounded there (`OcpProblem::bounded_between_nodes`).
+    pub between_vars: Vec<bool>,
 }
 
 /// A point τ of an interval that is not a node, with the Lagrange bases that evaluate the
@@ -279,6 +281,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             hess_pairs: Vec::new(),
             block_vars: Vec::new(),
             between: Vec::new(),
+            between_vars: p.bounded_between_nodes(),
         };
         tr.between = tr
             .lay

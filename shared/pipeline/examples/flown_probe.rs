@@ -1,0 +1,88 @@
+// Temporary measurement probe (not committed).
+use uavmp_gpm::LegOptions;
+use uavmp_model::{Aircraft, Obstacle, PAPER_MISSION_JSON, StateRad, parse_mission};
+use uavmp_paths::classes::{LegClass, random_legs};
+use uavmp_paths::guess::GuessKind;
+use uavmp_paths::mission_graph;
+use uavmp_pipeline::assignment::{CostTable, assign};
+use uavmp_pipeline::legs::solve_leg_from;
+use uavmp_pipeline::plan::legs_of;
+
+fn probe(
+    name: &str,
+    ac: &Aircraft,
+    from: &StateRad,
+    to: &StateRad,
+    obs: &[Obstacle],
+    cbc: Option<&uavmp_paths::PlannedPath>,
+    opts: &LegOptions,
+) -> f64 {
+    let run = solve_leg_from(GuessKind::Ci, from, to, obs, ac, cbc, opts).expect("guess");
+    let o = run.output();
+    let v = &o.verification;
+    let st = &run.solution.gpm.stats;
+    println!(
+        "{name:12} {:12} tf {:9.3} ms {:6.0} qps {:3} as {:3} rej {:3} ipm {:4} end {:6.2} worst {} {:.3}% {}",
+        o.status,
+        o.t_f_s,
+        o.solve_ms,
+        st.qps,
+        st.active_set_qps,
+        st.active_set_rejections,
+        st.ipm_iterations,
+        v.final_position_error_m,
+        v.worst_bound.name,
+        100.0 * v.worst_bound.share_of_range,
+        o.reason.unwrap_or_default()
+    );
+    o.solve_ms
+}
+
+fn main() {
+    let opts = LegOptions::default();
+    let ac = Aircraft::default();
+    let mut times = vec![];
+    if std::env::var("NOPAPER").is_err() {
+        let m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
+        let edges = mission_graph(&m);
+        let a = assign(&m, &CostTable::new(&edges), 1.0, 1).unwrap();
+        for (i, (_uav, _, from, to)) in legs_of(&m, &a).into_iter().enumerate() {
+            let e = edges
+                .iter()
+                .find(|e| e.spec.from == from && e.spec.to == to)
+                .unwrap();
+            times.push(probe(
+                &format!("paper{i}"),
+                &m.aircraft_type(&e.spec.aircraft),
+                &e.spec.from_state,
+                &e.spec.to_state,
+                &m.obstacles,
+                e.result.as_ref().ok(),
+                &opts,
+            ));
+        }
+    }
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    for class in LegClass::ALL {
+        for (k, leg) in random_legs(class, n, 1, &ac).into_iter().enumerate() {
+            times.push(probe(
+                &format!("{}:{k}", class.name()),
+                &ac,
+                &leg.from,
+                &leg.to,
+                &leg.obstacles,
+                None,
+                &opts,
+            ));
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "median ms {:.0} over {}",
+        times[times.len() / 2],
+        times.len()
+    );
+}
