@@ -1,4 +1,8 @@
-// Temporary measurement probe (not committed).
+//! Stage 3 on the article's 8 legs and the first N legs of each class of the random study
+//! (seed 1), from CI, one at a time, one line per leg: status, t_f, solve time, QPs (those
+//! of the active-set method, its rejections), IPM iterations, the flown end error and the
+//! worst bound excess (docs/decisions/0019):
+//! `cargo run --release -p uavmp-pipeline --example flown_legs -- [N] [--no-paper]`.
 use uavmp_gpm::LegOptions;
 use uavmp_model::{Aircraft, Obstacle, PAPER_MISSION_JSON, StateRad, parse_mission};
 use uavmp_paths::classes::{LegClass, random_legs};
@@ -42,7 +46,8 @@ fn main() {
     let opts = LegOptions::default();
     let ac = Aircraft::default();
     let mut times = vec![];
-    if std::env::var("NOPAPER").is_err() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if !args.iter().any(|a| a == "--no-paper") {
         let m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
         let edges = mission_graph(&m);
         let a = assign(&m, &CostTable::new(&edges), 1.0, 1).unwrap();
