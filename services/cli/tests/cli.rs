@@ -235,6 +235,31 @@ fn a_leg_is_solved_and_verified() {
             < 12.0
     );
     assert_eq!(v["samples"]["state"][0][3].as_f64().unwrap().round(), 240.0);
+    assert_eq!(v["verification"]["flyable"], true, "{v}");
+    assert_eq!(v["control_history"]["interpolation"], "previous");
+}
+
+#[test]
+fn a_leg_that_does_not_converge_exits_3_unless_partial_results_are_allowed() {
+    // A zero-length leg (the same state at both ends) stops at the iteration limit today
+    // (degenerate legs are the subject of a later change; replace it then by another leg
+    // that does not converge).
+    let f = tmp("zero-leg.json");
+    let s = r#"{"x_m": 20000, "y_m": 20000, "h_m": 4000, "speed_mps": 250, "course_deg": 0}"#;
+    std::fs::write(&f, format!(r#"{{"from": {s}, "to": {s}}}"#)).unwrap();
+    let o = uavmp(&["leg", f.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: Value = serde_json::from_slice(&o.stdout).expect("the leg is printed all the same");
+    assert_ne!(v["status"], "converged");
+    assert!(v["reason"].as_str().is_some_and(|r| !r.is_empty()), "{v}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--allow-partial"));
+    let o = uavmp(&["leg", f.to_str().unwrap(), "--allow-partial"]);
+    assert_eq!(o.status.code(), Some(0));
 }
 
 #[test]

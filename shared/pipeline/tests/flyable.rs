@@ -4,7 +4,8 @@
 //! documents read back as JSON and checked here by a fixed-step RK4 integrator of the
 //! test's own over the exported control history: bounds at every 0.1 s, clearance, the end
 //! state, and every 1-s sample reproduced from the one before. Missions with many domes
-//! (220 targets and 48 domes, 256 domes) pass validation and give each leg the domes near it.
+//! (220 targets and 48 domes, 256 domes) pass validation, give a leg the domes near it and
+//! plan it.
 
 use serde_json::Value;
 use uavmp_gpm::LegOptions;
@@ -200,7 +201,7 @@ fn written_and_read(spec: &RandomMissionSpec) -> Mission {
 }
 
 #[test]
-fn missions_with_many_domes_plan_their_legs_with_the_domes_near_them() {
+fn missions_with_many_domes_fly_their_legs_with_the_domes_near_them() {
     let big = written_and_read(&RandomMissionSpec {
         uavs: 3,
         targets: 220,
@@ -219,8 +220,19 @@ fn missions_with_many_domes_plan_their_legs_with_the_domes_near_them() {
         256,
         "the generator placed every dome"
     );
-    for (m, to) in [(&big, Node::Target(1)), (&domes, Node::Target(2))] {
-        let e = plan_leg_edge(m, 1, Node::Entry(1), to).expect("the edge");
+    for m in [&big, &domes] {
+        // The first leg of UAV 1 to its nearest target (the generator puts entries far from
+        // most targets).
+        let en = m.uavs[0].entry;
+        let dist = |t: &uavmp_model::Target| (t.state.x_m - en.x_m).hypot(t.state.y_m - en.y_m);
+        let to = m
+            .targets
+            .iter()
+            .min_by(|a, b| dist(a).total_cmp(&dist(b)))
+            .unwrap()
+            .id;
+        let e = plan_leg_edge(m, m.uavs[0].id, Node::Entry(m.uavs[0].id), Node::Target(to))
+            .expect("the edge");
         let path = e.result.as_ref().expect("a CBC path");
         let ac = m.aircraft_type(&e.spec.aircraft);
         let g = uavmp_paths::guess::build(
@@ -245,5 +257,14 @@ fn missions_with_many_domes_plan_their_legs_with_the_domes_near_them() {
             let reaches = o.keep_out_radius(ac.h_min_m) > 0.0 && d <= DOME_REACH_M;
             assert_eq!(near.contains(o), reaches, "{}: dome {o:?} at {d} m", m.name);
         }
+        // Stage 3 on it, checked against every dome of the mission.
+        check(
+            &format!("{} entry → target {to}", m.name),
+            &ac,
+            &e.spec.from_state,
+            &e.spec.to_state,
+            &m.obstacles,
+            Some(path),
+        );
     }
 }
