@@ -576,66 +576,45 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         // Bounds of the polynomials between the nodes, rows only where the value is near a
         // bound (linear rows: each QP step meets them exactly).
         let mut between_ids = Vec::new();
-        for (j, pts) in self.between.iter().enumerate() {
-            if s.between_margin < 0.0 {
-                break;
-            }
-            for (pi, pt) in pts.iter().enumerate() {
-                let mut add = |vars: &mut dyn Iterator<Item = (usize, f64)>,
-                               bd: Bound,
-                               id: u64,
-                               a: &mut Triplets,
-                               b: &mut Vec<f64>,
-                               row: &mut usize| {
-                    let range = bd.hi - bd.lo;
-                    if !range.is_finite() {
-                        return;
-                    }
-                    let terms: Vec<(usize, f64)> = vars.collect();
-                    let v: f64 = terms.iter().map(|&(c, w)| w * z[c]).sum();
-                    let near = s.between_margin * range;
-                    if bd.hi - v <= near {
-                        for &(c, w) in &terms {
-                            a.push(*row, c, w);
+        if s.between_margin >= 0.0 {
+            for (j, pts) in self.between.iter().enumerate() {
+                for (pi, pt) in pts.iter().enumerate() {
+                    for var in (0..n + m).filter(|&v| self.between_vars[v]) {
+                        // τ = −1 is the support point X0 itself, bounded as a variable.
+                        if var < n && pt.tau == -1.0 {
+                            continue;
                         }
-                        b.push(bd.hi - v);
-                        between_ids.push(id | 1);
-                        *row += 1;
-                    }
-                    if v - bd.lo <= near {
-                        for &(c, w) in &terms {
-                            a.push(*row, c, -w);
+                        let (bd, terms): (Bound, Vec<(usize, f64)>) = if var < n {
+                            let t = pt.state.iter().enumerate();
+                            (
+                                self.bounds[lay.x(j, 1) + var],
+                                t.map(|(l, w)| (lay.x(j, l) + var, *w)).collect(),
+                            )
+                        } else {
+                            let (i, t) = (var - n, pt.control.iter().enumerate());
+                            (
+                                self.bounds[lay.u(j, 1) + i],
+                                t.map(|(k, w)| (lay.u(j, k + 1) + i, *w)).collect(),
+                            )
+                        };
+                        let range = bd.hi - bd.lo;
+                        if !range.is_finite() {
+                            continue;
                         }
-                        b.push(v - bd.lo);
-                        between_ids.push(id);
-                        *row += 1;
+                        let v: f64 = terms.iter().map(|&(c, w)| w * z[c]).sum();
+                        let id = (1u64 << 61) | ((((j * 64 + pi) * 64 + var) as u64) << 1);
+                        // Upper then lower bound: sign·(value) ≤ slack.
+                        for (sign, slack, tag) in [(1.0, bd.hi - v, 1), (-1.0, v - bd.lo, 0)] {
+                            if slack <= s.between_margin * range {
+                                for &(c, w) in &terms {
+                                    a.push(row, c, sign * w);
+                                }
+                                b.push(slack);
+                                between_ids.push(id | tag);
+                                row += 1;
+                            }
+                        }
                     }
-                };
-                let key = |var: usize| (1u64 << 61) | ((((j * 64 + pi) * 64 + var) as u64) << 1);
-                for i in 0..n {
-                    // τ = −1 is the support point X0 itself, bounded as a variable.
-                    if pt.tau == -1.0 || !self.between_vars[i] {
-                        continue;
-                    }
-                    let bd = self.bounds[lay.x(j, 1) + i];
-                    let mut vars = pt
-                        .state
-                        .iter()
-                        .enumerate()
-                        .map(|(l, w)| (lay.x(j, l) + i, *w));
-                    add(&mut vars, bd, key(i), &mut a, &mut b, &mut row);
-                }
-                for i in 0..m {
-                    if !self.between_vars[n + i] {
-                        continue;
-                    }
-                    let bd = self.bounds[lay.u(j, 1) + i];
-                    let mut vars = pt
-                        .control
-                        .iter()
-                        .enumerate()
-                        .map(|(k, w)| (lay.u(j, k + 1) + i, *w));
-                    add(&mut vars, bd, key(n + i), &mut a, &mut b, &mut row);
                 }
             }
         }
