@@ -2,8 +2,8 @@
 //! trajectory (its nodes and its ≤ 1 s samples) as one iceoryx2 publish-subscribe sample
 //! whose payload is a slice of `#[repr(C)]` rows, written in place in shared memory by the
 //! worker and read in place by the coordinator, on a service per worker
-//! (`uavmp/trajectories/<worker id>`). The rest of the leg (statuses, verification, a few
-//! hundred bytes) still travels in the zenoh reply. Protocol: docs/protocol.md.
+//! (`uavmp/trajectories/<worker id>`). The rest of the leg (statuses, verification and the
+//! control history, tens of kB) still travels in the zenoh reply. Protocol: docs/protocol.md.
 // `derive(ZeroCopySend)` expands to an `unsafe impl`; the rows are plain f64/u32 records
 // with no pointers, which is what that trait asks for.
 #![allow(unsafe_code)]

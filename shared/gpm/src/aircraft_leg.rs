@@ -436,8 +436,8 @@ pub fn verify_leg(
     let per = (flyable::SAMPLE_S / flyable::GRID_S).round() as usize;
     let k = (sol.t_f / flyable::SAMPLE_S).ceil().max(1.0) as usize;
     let grid = crate::flown::uniform_grid(sol.t_f, sol.t_f / (k * per) as f64 * (1.0 + 1e-12));
-    let x0 = state_vector(&leg.start).to_vec();
-    let mut x0 = x0;
+    // The start state is fixed but for α, which the solution chose.
+    let mut x0 = state_vector(&leg.start).to_vec();
     x0[ALPHA] = sol.intervals[0].x[0][ALPHA];
     let dense = fly(rhs, &history, &x0, &grid, s);
     let samples = Trajectory {
@@ -498,8 +498,8 @@ pub fn verify_leg(
     let dc = unwrap_course_near(e[PSI] - tgt.course, 0.0).abs();
     let end_p = ((e[X] - tgt.x).powi(2) + (e[Y] - tgt.y).powi(2) + (e[H] - tgt.h).powi(2)).sqrt();
     let end_v = (e[V] - tgt.v).abs();
-    let mut failures = Vec::new();
     use flyable::*;
+    let mut failures = Vec::new();
     if !(end_p <= END_POSITION_M && end_v <= END_SPEED_MPS && dc.to_degrees() <= END_COURSE_DEG) {
         failures.push(format!(
             "the flown end misses the target by {end_p:.2} m, {end_v:.3} m/s, {:.3}° (limits {END_POSITION_M} m, {END_SPEED_MPS} m/s, {END_COURSE_DEG}°)",

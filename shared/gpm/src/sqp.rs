@@ -52,9 +52,10 @@ pub struct SqpSettings {
     /// active set (src/active_set.rs; accepted only if it solves the full QP), falling back to
     /// Clarabel.
     pub active_set_qps: bool,
-    /// The state and control polynomials are held within their bounds at the points between
-    /// the nodes too (`transcription::between_points`); a row is added where the value lies
-    /// within this fraction of the bound's range from the bound (+∞: every row; 0: none).
+    /// The polynomials of the variables `OcpProblem::bounded_between_nodes` names are held
+    /// within their bounds at the points between the nodes too
+    /// (`transcription::between_points`); a row is added where the value lies within this
+    /// fraction of the bound's range from the bound (+∞: every row; negative: none).
     pub between_margin: f64,
     pub verbose: bool,
 }
