@@ -1,5 +1,5 @@
 //! Stage 2 of uavmp: task assignment as a multi-base multiple TSP (MBMTSP), minimising
-//! `F = λ·Σ C_i + (1−λ)·max C_i` (SPEC "Stage 2", the article's eq. (9)). The problem and
+//! `F = λ·Σ C_i + (1−λ)·max C_i` (docs/specification.md "Stage 2", the article's eq. (9)). The problem and
 //! its objective live in [`problem`], the solvers apart from it: [`exact`] (small instances,
 //! the test oracle) and [`heuristic`] (large ones); [`solve()`] picks one. [`problem_file`]
 //! reads and writes the JSON PROBLEM format, [`tsplib`] loads the min-max mTSP benchmark.

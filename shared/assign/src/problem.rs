@@ -1,5 +1,5 @@
 //! The MBMTSP instance (per-UAV asymmetric costs, forbidden edges) and the route set that
-//! answers it, with the objective `F = λ·Σ C_i + (1−λ)·max C_i` (SPEC "Stage 2", the
+//! answers it, with the objective `F = λ·Σ C_i + (1−λ)·max C_i` (docs/specification.md "Stage 2", the
 //! article's eq. (9)) recomputed from the routes alone, independently of any solver.
 
 use thiserror::Error;

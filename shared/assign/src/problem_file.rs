@@ -1,4 +1,4 @@
-//! The PROBLEM file (JSON, SPEC "Stage 2"): parsed and validated into a [`Problem`] with
+//! The PROBLEM file (JSON, docs/specification.md "Stage 2"): parsed and validated into a [`Problem`] with
 //! errors that name the field path, solved, and written back with the caller's ids.
 //! Input `{"lambda", "targets", "uavs": [{"id", "entry_to_target", "target_to_exit",
 //! "entry_to_exit", "target_to_target"}], "time_limit_s"?, "seed"?}`, `null` = forbidden.

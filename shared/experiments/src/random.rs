@@ -358,7 +358,7 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// t_f within this of the best optimum found for a leg counts as reaching it (GPM-NOTES:
+/// t_f within this of the best optimum found for a leg counts as reaching it (docs/prototype-notes.md:
 /// solvers land up to 0.04 s apart on these flat optima).
 pub const BEST_TOLERANCE_S: f64 = 0.1;
 

@@ -1,6 +1,6 @@
-//! The aircraft leg of SPEC.md "Stage 3": minimum-time flight between two fully fixed
-//! boundary states (α free) under SPEC's point-mass model and bounds, clear of hemispherical
-//! obstacles; initial guesses (the straight-line SI of GPM-NOTES item 3) and verification.
+//! The aircraft leg of docs/specification.md "Stage 3": minimum-time flight between two fully fixed
+//! boundary states (α free) under the specification's point-mass model and bounds, clear of hemispherical
+//! obstacles; initial guesses (the straight-line SI of docs/prototype-notes.md) and verification.
 
 use crate::flown::{ControlHistory, fly};
 use crate::problem::{Bound, OcpProblem, Scalar};
@@ -22,7 +22,7 @@ pub const PSI: usize = 5;
 pub const ALPHA: usize = 6;
 pub const MU: usize = 7;
 
-/// SPEC's dynamics over any scalar; the same equations as `Aircraft::state_derivative`.
+/// The specification's dynamics over any scalar; the same equations as `Aircraft::state_derivative`.
 pub fn aircraft_dynamics<S: Scalar>(ac: &Aircraft, x: &[S], u: &[S], dx: &mut [S]) {
     let (h, v, gamma, psi, alpha, mu) = (x[H], x[V], x[GAMMA], x[PSI], x[ALPHA], x[MU]);
     let rho = (S::from(1.0) - h * (0.0065 / 288.15)).powf(4.2559) * RHO0_KGPM3;
@@ -94,7 +94,7 @@ impl OcpProblem for AircraftLeg {
         }
     }
     /// Nodes farther than 2R horizontally from an obstacle get no QP row for it (−35 % QP
-    /// time in GPM-NOTES); the line search still sees the constraint.
+    /// time in docs/prototype-notes.md); the line search still sees the constraint.
     fn path_relevant(&self, i: usize, x: &[f64]) -> bool {
         let o = &self.obstacles[i];
         let r = self.radius(o);
@@ -141,7 +141,7 @@ impl OcpProblem for AircraftLeg {
     fn final_state(&self) -> Vec<Option<f64>> {
         boundary(&self.end)
     }
-    /// GPM-NOTES: positions by 10 km, speed by 100 m/s, time by 100 s, angles in rad;
+    /// docs/prototype-notes.md: positions by 10 km, speed by 100 m/s, time by 100 s, angles in rad;
     /// the angle rates by their ~0.1 rad/s bounds.
     fn state_scale(&self) -> Vec<f64> {
         vec![1e4, 1e4, 1e4, 100.0, 1.0, 1.0, 1.0, 1.0]
@@ -154,7 +154,7 @@ impl OcpProblem for AircraftLeg {
     }
 }
 
-/// The seven fixed boundary values of SPEC (x, y, h, V, γ, ψ, μ); α is free.
+/// The seven fixed boundary values of docs/specification.md (x, y, h, V, γ, ψ, μ); α is free.
 fn boundary(s: &StateRad) -> Vec<Option<f64>> {
     let mut v: Vec<Option<f64>> = state_vector(s).into_iter().map(Some).collect();
     v[ALPHA] = None;
@@ -213,7 +213,7 @@ pub fn end_course_candidates(start: &StateRad, end: &StateRad) -> (f64, f64) {
     (short, other)
 }
 
-/// GPM-NOTES item 3's SI: the straight line, course interpolated from the start course to
+/// docs/prototype-notes.md's SI: the straight line, course interpolated from the start course to
 /// `end_course` (already unwrapped), V = 250, γ = 0, α = 0.05, δ = 0.5, t_f = distance/250.
 pub fn straight_line_guess(start: &StateRad, end: &StateRad, end_course: f64) -> InitialGuess {
     let dist =
@@ -266,7 +266,7 @@ pub const REFINE_ABOVE_M: f64 = 8.0;
 #[derive(Debug, Clone)]
 pub struct LegOptions {
     pub points_per_interval: usize,
-    /// Intervals are at most this long at the guessed duration (GPM-NOTES: ~10 s).
+    /// Intervals are at most this long at the guessed duration (docs/prototype-notes.md: ~10 s).
     pub max_interval_s: f64,
     pub min_intervals: usize,
     /// The guessed duration is stretched by this factor when sizing the mesh, because

@@ -1,5 +1,5 @@
 //! Symmetric eigen-decomposition of the small per-node Hessian blocks (cyclic Jacobi, Golub &
-//! Van Loan §8.5) and their projection onto the positive semidefinite cone (GPM-NOTES item 5).
+//! Van Loan §8.5) and their projection onto the positive semidefinite cone (docs/prototype-notes.md).
 
 /// Eigenvalues and eigenvectors (columns of `v`, row-major n×n) of a symmetric matrix.
 pub fn symmetric_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {

@@ -1,4 +1,4 @@
-//! Stage 3 (SPEC.md "Stage 3: GPM"): a generic Gauss pseudospectral transcription of
+//! Stage 3 (docs/specification.md "Stage 3: GPM"): a generic Gauss pseudospectral transcription of
 //! free-final-time optimal control problems on a multi-interval mesh, solved by SQP over
 //! Clarabel QPs, plus the aircraft leg problem, its initial guesses and its verification.
 

@@ -1,5 +1,5 @@
 //! A GPM solution in physical units, its Lagrange interpolation within each interval (the
-//! transcription's own polynomials, SPEC "Stage 3") and resampling on a ≤ 1 s grid for output.
+//! transcription's own polynomials, docs/specification.md "Stage 3") and resampling on a ≤ 1 s grid for output.
 
 use crate::lg::LgInterval;
 use crate::sqp::{SolveStats, SolveStatus};

@@ -1,4 +1,4 @@
-//! SQP for the GPM NLP over Clarabel QPs, following GPM-NOTES' recipe: exact Jacobian, exact
+//! SQP for the GPM NLP over Clarabel QPs, following the recipe of docs/prototype-notes.md: exact Jacobian, exact
 //! Lagrangian Hessian made PSD per node block, filter line search (Wächter & Biegler 2006,
 //! simplified), elastic mode for infeasible linearisations, a trust bound on t_f. Each QP
 //! goes first to the warm-started dual active-set method (src/active_set.rs), then to Clarabel.
@@ -12,7 +12,7 @@ use clarabel::solver::{
 };
 use std::time::Instant;
 
-/// Knobs of the SQP; the defaults are GPM-NOTES' recipe.
+/// Knobs of the SQP; the defaults are the recipe of docs/prototype-notes.md.
 #[derive(Debug, Clone)]
 pub struct SqpSettings {
     /// Cap on the number of QPs solved (elastic re-solves included).

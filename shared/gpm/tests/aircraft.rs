@@ -151,6 +151,6 @@ fn a_leg_whose_end_point_misses_is_solved_again_on_a_finer_mesh() {
         "{} m after, {miss} m before",
         refined.verification.end_position_error_m
     );
-    // Same optimum within the discretisation's spread (GPM-NOTES: ~0.05 s).
+    // Same optimum within the discretisation's spread (docs/prototype-notes.md: ~0.05 s).
     assert!((refined.gpm.t_f - plain.gpm.t_f).abs() < 0.5);
 }

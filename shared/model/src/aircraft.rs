@@ -1,4 +1,4 @@
-//! The aircraft model of SPEC.md ("Aircraft model"): point-mass dynamics, aerodynamics,
+//! The aircraft model of docs/specification.md ("Aircraft model"): point-mass dynamics, aerodynamics,
 //! ISA troposphere, thrust, and the bounds of the article's Table 1. One set of numbers is
 //! used by every stage and every check; a mission may override any of them per aircraft type.
 
@@ -39,7 +39,7 @@ pub struct Aircraft {
 pub const RHO0_KGPM3: f64 = 1.225;
 
 impl Default for Aircraft {
-    /// SPEC.md's fixed model.
+    /// docs/specification.md's fixed model.
     fn default() -> Self {
         Aircraft {
             mass_kg: 1300.0,
@@ -68,7 +68,7 @@ impl Default for Aircraft {
     }
 }
 
-/// ISA troposphere density at altitude `h_m` (SPEC: T = 288.15 − 0.0065 h, ρ = ρ₀ (T/288.15)^4.2559).
+/// ISA troposphere density at altitude `h_m` (docs/specification.md: T = 288.15 − 0.0065 h, ρ = ρ₀ (T/288.15)^4.2559).
 pub fn air_density(h_m: f64) -> f64 {
     RHO0_KGPM3 * (1.0 - 0.0065 * h_m / 288.15).powf(4.2559)
 }
@@ -89,7 +89,7 @@ pub const CONTROL_NAMES: [&str; 3] = ["alpha_rate_rps", "roll_rate_rps", "thrott
 
 impl Aircraft {
     /// Time derivative of the state `[x, y, h, V, γ, ψ, α, μ]` under control `[α̇, μ̇, δ]`
-    /// (SPEC.md "Dynamics"; compass course, so ẋ = V cosγ sinψ, ẏ = V cosγ cosψ).
+    /// (docs/specification.md "Dynamics"; compass course, so ẋ = V cosγ sinψ, ẏ = V cosγ cosψ).
     pub fn state_derivative(&self, s: &[f64; 8], u: &[f64; 3]) -> [f64; 8] {
         let [_, _, h, v, gamma, psi, alpha, mu] = *s;
         let rho = air_density(h);

@@ -1,4 +1,4 @@
-//! The mission model shared by every stage: aircraft parameters and dynamics (SPEC.md),
+//! The mission model shared by every stage: aircraft parameters and dynamics (docs/specification.md),
 //! boundary states, obstacles, mission and request files and their validation.
 //! This crate depends on no other crate of the project.
 

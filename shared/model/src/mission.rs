@@ -6,7 +6,7 @@ use crate::aircraft::{Aircraft, AircraftOverrides};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// A boundary state as files write it (SPEC: compass course, pitch = flight-path angle).
+/// A boundary state as files write it (docs/specification.md: compass course, pitch = flight-path angle).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct State {
@@ -94,7 +94,7 @@ impl Obstacle {
 #[serde(deny_unknown_fields)]
 pub struct Uav {
     pub id: u32,
-    /// Name of an aircraft type in the mission's `aircraft` map; SPEC's model when absent.
+    /// Name of an aircraft type in the mission's `aircraft` map; the specification's model when absent.
     #[serde(default = "default_aircraft_name")]
     pub aircraft: String,
     pub entry: State,
@@ -125,7 +125,7 @@ pub struct Mission {
     /// Weight of the sum in F = λ·ΣC_i + (1−λ)·max C_i.
     #[serde(default = "default_lambda")]
     pub lambda: f64,
-    /// Aircraft types by name, each as overrides of SPEC's model. The name "default"
+    /// Aircraft types by name, each as overrides of the specification's model. The name "default"
     /// may be redefined; it is what UAVs without an `aircraft` field fly.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub aircraft: BTreeMap<String, AircraftOverrides>,
@@ -137,7 +137,7 @@ pub struct Mission {
 }
 
 impl Mission {
-    /// The resolved model of an aircraft type (SPEC's model plus the type's overrides).
+    /// The resolved model of an aircraft type (the specification's model plus the type's overrides).
     pub fn aircraft_type(&self, name: &str) -> Aircraft {
         match self.aircraft.get(name) {
             Some(o) => o.apply(&Aircraft::default()),

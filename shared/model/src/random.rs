@@ -1,4 +1,4 @@
-//! Seeded random missions shaped like the article's random study (its section 6.3, SPEC.md):
+//! Seeded random missions shaped like the article's random study (its section 6.3, docs/specification.md):
 //! UAV entries 3–6 km apart, targets 25–45 km from a neighbour and at least 25 km from all
 //! others, hemispherical obstacles placed between targets. The same seed gives the same mission.
 

@@ -1,4 +1,4 @@
-//! The CBC planner (SPEC.md stage 1): the shortest clear path among the six Dubins words
+//! The CBC planner (docs/specification.md stage 1): the shortest clear path among the six Dubins words
 //! and, where they cross a keep-out, the four "C-B-C" paths whose straight middle is
 //! replaced by an obstacle-avoiding B-spline. Candidates are taken in order of a lower
 //! bound on their length, so most edges solve no SOCP at all and obstacle edges few.

@@ -1,4 +1,4 @@
-//! The six scenario classes of the article's random study (its section 6.3, SPEC.md):
+//! The six scenario classes of the article's random study (its section 6.3, docs/specification.md):
 //! BANO, OONO, TONO — both end arcs acute, one obtuse, two obtuse, no obstacle — and BAWO,
 //! OOWO, TOWO, the same with a dome between the points. An end arc is the turn of the CBC
 //! path at that end; acute when it turns less than 90°. Seeded random legs of each class.

@@ -1,4 +1,4 @@
-//! Plane geometry in the compass convention of SPEC.md: course ψ = 0 points to +y and grows
+//! Plane geometry in the compass convention of docs/specification.md: course ψ = 0 points to +y and grows
 //! clockwise, so the unit heading is (sin ψ, cos ψ) and a right turn makes ψ grow.
 
 use std::f64::consts::TAU;

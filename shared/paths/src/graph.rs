@@ -1,4 +1,4 @@
-//! The mission's edge-cost graph (SPEC.md stage 1): every entry→target, target→exit and
+//! The mission's edge-cost graph (docs/specification.md stage 1): every entry→target, target→exit and
 //! entry→exit edge per UAV, and every target→target edge per aircraft type, planned in
 //! parallel; cost = estimated flight time = length / mean of the two boundary speeds.
 

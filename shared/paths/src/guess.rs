@@ -1,4 +1,4 @@
-//! Initial guesses for the GPM stage (SPEC.md stage 3, the article's section 6.3): time
+//! Initial guesses for the GPM stage (docs/specification.md stage 3, the article's section 6.3): time
 //! series of the state [x, y, h, V, γ, ψ, α, μ] built from a path. SI (straight line), BI
 //! (a B-spline between the boundary states, no Dubins arcs), VI (the straight line lifted
 //! over the domes in its vertical section, smoothed), CI (the CBC path fitted by polynomials

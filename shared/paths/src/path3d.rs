@@ -1,4 +1,4 @@
-//! A 3D path = a horizontal path plus a vertical profile over its arc length (SPEC.md
+//! A 3D path = a horizontal path plus a vertical profile over its arc length (docs/specification.md
 //! stage 1). Where the altitude change is too steep for the horizontal length, whole
 //! circles are added to an end arc (helix turns) instead of failing.
 

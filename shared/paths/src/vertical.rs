@@ -1,4 +1,4 @@
-//! The vertical profile of a CBC path (SPEC.md stage 1, "Vertical plane"): in the (s, h)
+//! The vertical profile of a CBC path (docs/specification.md stage 1, "Vertical plane"): in the (s, h)
 //! plane, s the horizontal arc length, an arc of radius R_v from γ₀ to γ_m, a straight climb
 //! or descent at γ_m and an arc from γ_m to γ₁, with |γ| ≤ γ_max. The altitude reached is
 //! monotone in γ_m (dH/dγ_m = s_m / cos²γ_m), so γ_m is found by safeguarded Newton.
