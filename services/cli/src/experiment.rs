@@ -46,17 +46,19 @@ fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
         let width = 30;
         let filled = (done * width).checked_div(total).unwrap_or(width);
         let el = start.elapsed().as_secs_f64();
-        let eta = if done > base {
-            t0.elapsed().as_secs_f64() / (done - base) as f64 * (total - done) as f64
+        // Nothing to measure a rate on until a second call (the first may come after the
+        // first item is done, as the paper experiment's does).
+        let left = if done > base {
+            let eta = t0.elapsed().as_secs_f64() / (done - base) as f64 * (total - done) as f64;
+            format!("~{eta:.0} s left")
         } else {
-            f64::NAN
+            "time left not known yet".to_string()
         };
         eprint!(
-            "\r{what} [{}{}] {done}/{total}  {:.0} s elapsed, ~{:.0} s left   ",
+            "\r{what} [{}{}] {done}/{total}  {:.0} s elapsed, {left}   ",
             "#".repeat(filled),
             ".".repeat(width - filled),
             el,
-            eta
         );
         if done == total {
             eprintln!();
