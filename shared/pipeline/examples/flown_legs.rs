@@ -2,7 +2,8 @@
 //! (seed 1), from CI, one at a time, one line per leg: status, t_f, solve time, QPs (those
 //! of the active-set method, its rejections), IPM iterations, the flown end error and the
 //! worst bound excess (docs/decisions/0019):
-//! `cargo run --release -p uavmp-pipeline --example flown_legs -- [N] [--no-paper]`.
+//! `cargo run --release -p uavmp-pipeline --example flown_legs -- [N] [--no-paper]
+//! [CLASS:K ...]` (CLASS:K: leg K of that class only, e.g. TOWO:85).
 use uavmp_gpm::LegOptions;
 use uavmp_model::{Aircraft, Obstacle, PAPER_MISSION_JSON, StateRad, parse_mission};
 use uavmp_paths::classes::{LegClass, random_legs};
@@ -67,10 +68,36 @@ fn main() {
             ));
         }
     }
-    let n: usize = std::env::var("N")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1);
+    // CLASS:K picks single legs; a plain number N takes the first N of every class.
+    let picks: Vec<(LegClass, usize)> = args
+        .iter()
+        .filter_map(|a| a.split_once(':'))
+        .filter_map(|(c, k)| {
+            let class = LegClass::ALL
+                .into_iter()
+                .find(|x| x.name().eq_ignore_ascii_case(c))?;
+            Some((class, k.parse().ok()?))
+        })
+        .collect();
+    for &(class, k) in &picks {
+        if let Some(leg) = random_legs(class, k + 1, 1, &ac).pop() {
+            let name = format!("{}:{k}", class.name());
+            times.push(probe(
+                &name,
+                &ac,
+                &leg.from,
+                &leg.to,
+                &leg.obstacles,
+                None,
+                &opts,
+            ));
+        }
+    }
+    let n: usize = match args.iter().find_map(|a| a.parse().ok()) {
+        Some(n) => n,
+        None if picks.is_empty() => 1,
+        None => 0,
+    };
     for class in LegClass::ALL {
         for (k, leg) in random_legs(class, n, 1, &ac).into_iter().enumerate() {
             times.push(probe(
@@ -85,9 +112,8 @@ fn main() {
         }
     }
     times.sort_by(f64::total_cmp);
-    println!(
-        "median ms {:.0} over {}",
-        times[times.len() / 2],
-        times.len()
-    );
+    if !times.is_empty() {
+        let median = times[times.len() / 2];
+        println!("median solve {median:.0} ms over {} legs", times.len());
+    }
 }
