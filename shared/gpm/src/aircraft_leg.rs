@@ -721,7 +721,13 @@ pub fn solve_leg(
             (mesh.intervals() as f64 * 1.5).ceil() as usize,
             opts.points_per_interval,
         );
-        let mut f = solve(&leg, &fine, &own_guess(&gpm), &opts.sqp);
+        // Also one more point per gap where the polynomials are bounded: what a leg fails on
+        // the flown checks is most often α between those points.
+        let finer = SqpSettings {
+            between_per_gap: opts.sqp.between_per_gap + 1,
+            ..opts.sqp.clone()
+        };
+        let mut f = solve(&leg, &fine, &own_guess(&gpm), &finer);
         f.stats.refine_qps = f.stats.qps;
         // Kept when it is the same optimum (t_f within 1 %) and flies better: flyable where
         // the first was not, else closer to the target.

@@ -57,6 +57,8 @@ pub struct SqpSettings {
     /// (`transcription::between_points`); a row is added where the value lies within this
     /// fraction of the bound's range from the bound (+∞: every row; negative: none).
     pub between_margin: f64,
+    /// Points per gap between support points where those rows are checked.
+    pub between_per_gap: usize,
     pub verbose: bool,
 }
 
@@ -79,6 +81,7 @@ impl Default for SqpSettings {
             control_penalty: Vec::new(),
             active_set_qps: true,
             between_margin: 0.25,
+            between_per_gap: crate::transcription::BETWEEN_PER_GAP,
             verbose: false,
         }
     }
@@ -737,6 +740,9 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     let start = Instant::now();
     let mut tr = Transcription::new(p, mesh);
     tr.set_control_penalty(&s.control_penalty);
+    if s.between_per_gap != crate::transcription::BETWEEN_PER_GAP {
+        tr.set_between_points(s.between_per_gap);
+    }
     let tr = tr;
     let tf_guess = guess.t[guess.t.len() - 1] - guess.t[0];
     let tf_guess = tr.p.tf_bound().clamp(tf_guess);

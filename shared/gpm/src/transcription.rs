@@ -283,12 +283,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             between: Vec::new(),
             between_vars: p.bounded_between_nodes(),
         };
-        tr.between = tr
-            .lay
-            .ivs
-            .iter()
-            .map(|iv| between_points(iv, BETWEEN_PER_GAP))
-            .collect();
+        tr.set_between_points(BETWEEN_PER_GAP);
         tr.probe_structure();
         tr
     }
@@ -547,6 +542,16 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 self.quad_obj[self.lay.u(j, k) + i] = e * w;
             }
         }
+    }
+
+    /// Points between the nodes at `per_gap` per gap (`between_points`).
+    pub fn set_between_points(&mut self, per_gap: usize) {
+        self.between = self
+            .lay
+            .ivs
+            .iter()
+            .map(|iv| between_points(iv, per_gap))
+            .collect();
     }
 
     /// Linearisations at all nodes.
