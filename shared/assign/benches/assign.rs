@@ -66,10 +66,7 @@ fn article_instance(seed: u64, m: usize, n: usize, lambda: f64) -> Problem {
 }
 
 fn tsplib_dir() -> Option<PathBuf> {
-    if let Ok(d) = std::env::var("UAVMP_TSPLIB_DIR") {
-        return Some(PathBuf::from(d));
-    }
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/tsplib");
+    let d = PathBuf::from(std::env::var("UAVMP_TSPLIB_DIR").ok()?);
     d.is_dir().then_some(d)
 }
 
@@ -175,7 +172,7 @@ fn main() {
     println!();
     let Some(dir) = tsplib_dir() else {
         println!(
-            "TSPLIB files not found (set UAVMP_TSPLIB_DIR or put them in ../shared/data/tsplib): skipped"
+            "TSPLIB files not found (set UAVMP_TSPLIB_DIR to a folder of TSPLIB .tsp files): skipped"
         );
         return;
     };

@@ -79,37 +79,34 @@ fn main() {
             Some((class, k.parse().ok()?))
         })
         .collect();
-    for &(class, k) in &picks {
-        if let Some(leg) = random_legs(class, k + 1, 1, &ac).pop() {
-            let name = format!("{}:{k}", class.name());
-            times.push(probe(
-                &name,
-                &ac,
-                &leg.from,
-                &leg.to,
-                &leg.obstacles,
-                None,
-                &opts,
-            ));
-        }
-    }
     let n: usize = match args.iter().find_map(|a| a.parse().ok()) {
         Some(n) => n,
         None if picks.is_empty() => 1,
         None => 0,
     };
+    let mut legs = Vec::new();
+    for &(class, k) in &picks {
+        legs.extend(
+            random_legs(class, k + 1, 1, &ac)
+                .pop()
+                .map(|l| (class, k, l)),
+        );
+    }
     for class in LegClass::ALL {
-        for (k, leg) in random_legs(class, n, 1, &ac).into_iter().enumerate() {
-            times.push(probe(
-                &format!("{}:{k}", class.name()),
-                &ac,
-                &leg.from,
-                &leg.to,
-                &leg.obstacles,
-                None,
-                &opts,
-            ));
-        }
+        let first = random_legs(class, n, 1, &ac).into_iter().enumerate();
+        legs.extend(first.map(|(k, l)| (class, k, l)));
+    }
+    for (class, k, leg) in legs {
+        let name = format!("{}:{k}", class.name());
+        times.push(probe(
+            &name,
+            &ac,
+            &leg.from,
+            &leg.to,
+            &leg.obstacles,
+            None,
+            &opts,
+        ));
     }
     times.sort_by(f64::total_cmp);
     if !times.is_empty() {
