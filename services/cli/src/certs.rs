@@ -166,9 +166,11 @@ fn role(name: &str) -> &'static str {
 }
 
 /// The coordinator's zenoh access control (default deny), by certificate common name:
-/// clients may only ask the front door (submit, status, result: no subscriptions, no
-/// queryables, no tokens); workers and stage processes may only declare their token and
-/// answer their jobs; only the coordinator sends jobs; only operators read the stats.
+/// each client may only ask the front door in its own namespace `uavmp/clients/<its
+/// name>/**` (submit, status, result) and subscribe to its own missions' events there — no
+/// queryables, no tokens, nobody else's keys; workers and stage processes may only declare
+/// their token and answer their jobs; only the coordinator sends jobs; only operators read
+/// the stats.
 fn access_control(all: &[String]) -> String {
     let rule = |id: &str, msgs: &[&str], flow: &str, keys: &[&str]| {
         format!(
@@ -178,17 +180,31 @@ fn access_control(all: &[String]) -> String {
         )
     };
     let mut rules = String::new();
-    let front = [
-        "uavmp/missions/submit",
-        "uavmp/missions/*/status",
-        "uavmp/missions/*/result",
-    ];
-    rules += &rule("client-in", &["query"], "ingress", &front);
+    let clients: Vec<&str> = all
+        .iter()
+        .map(String::as_str)
+        .filter(|n| matches!(role(n), "client" | "operator"))
+        .collect();
+    for n in &clients {
+        let own = uavmp_bus::keys::client_all(n);
+        rules += &rule(
+            &format!("client-in-{n}"),
+            &["query", "declare_subscriber"],
+            "ingress",
+            &[&own],
+        );
+        rules += &rule(
+            &format!("client-out-{n}"),
+            &["reply", "put"],
+            "egress",
+            &[&own],
+        );
+    }
     rules += &rule(
-        "client-out",
-        &["reply", "declare_queryable"],
+        "front-door-out",
+        &["declare_queryable"],
         "egress",
-        &["uavmp/missions/**"],
+        &[uavmp_bus::keys::FRONT_DOOR_ALL],
     );
     rules += &rule(
         "stats-in",
@@ -235,12 +251,23 @@ fn access_control(all: &[String]) -> String {
     };
     let mut subjects = String::new();
     let mut policies = String::new();
+    // One subject per client, for rules of its own namespace.
+    for n in &clients {
+        let mut ids = vec![
+            format!("client-in-{n}"),
+            format!("client-out-{n}"),
+            "front-door-out".to_string(),
+        ];
+        if role(n) == "operator" {
+            ids.extend(["stats-in".to_string(), "stats-out".to_string()]);
+        }
+        subjects += &format!("      {{ id: \"client-{n}\", cert_common_names: [\"{n}\"] }},\n");
+        policies += &format!(
+            "      {{ rules: {}, subjects: [\"client-{n}\"] }},\n",
+            serde_json::to_string(&ids).unwrap()
+        );
+    }
     for (r, rule_ids) in [
-        ("client", vec!["client-in", "client-out"]),
-        (
-            "operator",
-            vec!["client-in", "client-out", "stats-in", "stats-out"],
-        ),
         (
             "worker",
             vec![
@@ -301,8 +328,14 @@ fn zenoh_config(name: &str, dir: &Path, endpoint: &str, all: &[String]) -> Strin
             acl = access_control(all)
         )
     } else {
+        // A client's name, for `uavmp submit/status/result` (their default `--client`).
+        let metadata = if matches!(role(name), "client" | "operator") {
+            format!("  metadata: {{ uavmp_client: \"{name}\" }},\n")
+        } else {
+            String::new()
+        };
         format!(
-            "// Written by `uavmp certs`: {name}, a client of the coordinator with its own certificate.\n{{\n  mode: \"client\",\n  connect: {{ endpoints: [{ep}] }},\n  scouting: {{ multicast: {{ enabled: false }} }},\n  transport: {{ link: {{ tls: {{\n    root_ca_certificate: {ca},\n    connect_certificate: {cert},\n    connect_private_key: {key},\n    enable_mtls: true,\n  }} }} }},\n}}\n"
+            "// Written by `uavmp certs`: {name}, a client of the coordinator with its own certificate.\n{{\n{metadata}  mode: \"client\",\n  connect: {{ endpoints: [{ep}] }},\n  scouting: {{ multicast: {{ enabled: false }} }},\n  transport: {{ link: {{ tls: {{\n    root_ca_certificate: {ca},\n    connect_certificate: {cert},\n    connect_private_key: {key},\n    enable_mtls: true,\n  }} }} }},\n}}\n"
         )
     }
 }

@@ -21,6 +21,12 @@ pub struct ZenohOpts {
     /// How long to wait for each answer of the stack, in seconds.
     #[arg(long, default_value = "30", value_parser = uavmp_bus::process::seconds)]
     pub timeout_s: Duration,
+    /// The client this is: its missions are its own (docs/protocol.md). Under access control
+    /// it must be the common name of the certificate in the configuration; default: the
+    /// configuration's `metadata.uavmp_client` (which `uavmp certs` writes), else
+    /// `anonymous`.
+    #[arg(long)]
+    pub client: Option<String>,
 }
 
 impl ZenohOpts {
@@ -45,6 +51,30 @@ impl ZenohOpts {
     fn timeout(&self) -> Duration {
         self.timeout_s
     }
+
+    /// The client name: `--client`, else the configuration's, else [`keys::ANONYMOUS`].
+    fn client(&self) -> Result<String> {
+        let name = match &self.client {
+            Some(c) => c.clone(),
+            None => self
+                .zenoh
+                .args("client", false)
+                .config()
+                .ok()
+                .and_then(|c| c.get_json("metadata").ok())
+                .and_then(|j| serde_json::from_str::<Value>(&j).ok())
+                .and_then(|m| m.get("uavmp_client")?.as_str().map(String::from))
+                .unwrap_or_else(|| keys::ANONYMOUS.to_string()),
+        };
+        if !keys::valid_id(&name) {
+            bail!(InputError::single(
+                "command line",
+                "--client",
+                format!("{name:?} must be 1-64 characters of A-Z a-z 0-9 _ . -")
+            ));
+        }
+        Ok(name)
+    }
 }
 
 /// One JSON answer of the front door.
@@ -61,7 +91,11 @@ fn ask_with(
 ) -> Result<Value> {
     let answer = net::get_once_with(s, key, payload, attachment, timeout)
         .map_err(|e| anyhow!("{e}"))?
-        .ok_or_else(|| anyhow!("no answer on {key} within {timeout:?}: is the stack up?"))?;
+        .ok_or_else(|| {
+            anyhow!(
+                "no answer on {key} within {timeout:?}: is the stack up, and (under access control) is --client the name of your certificate?"
+            )
+        })?;
     let bytes = answer.unwrap_or_else(|e| e);
     serde_json::from_slice(&bytes).with_context(|| format!("the answer on {key} is not JSON"))
 }
@@ -104,10 +138,11 @@ pub fn submit(
         crate::output::check_out_dir(out)?;
     }
     let bytes = text.into_bytes();
+    let client = z.client()?;
     let s = z.session()?;
     let v = ask_with(
         &s,
-        keys::SUBMIT,
+        &keys::submit(&client),
         bytes,
         idempotency_key.map(|k| k.as_bytes().to_vec()),
         z.timeout(),
@@ -129,13 +164,13 @@ pub fn submit(
         return Ok(true);
     }
     let events = s
-        .declare_subscriber(keys::events(&id))
+        .declare_subscriber(keys::events(&client, &id))
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
     let mut last = (String::new(), usize::MAX, 0);
     let t0 = Instant::now();
     loop {
-        let st = ask(&s, &keys::status(&id), Vec::new(), z.timeout())?;
+        let st = ask(&s, &keys::status(&client, &id), Vec::new(), z.timeout())?;
         if let Some(e) = error_of(&st) {
             bail!("status of {id}: {e}");
         }
@@ -189,8 +224,9 @@ pub fn status(id: &str, z: &ZenohOpts) -> Result<()> {
             format!("{id:?} is not a mission id")
         ));
     }
+    let client = z.client()?;
     let s = z.session()?;
-    let v = ask(&s, &keys::status(id), Vec::new(), z.timeout())?;
+    let v = ask(&s, &keys::status(&client, id), Vec::new(), z.timeout())?;
     println!("{}", serde_json::to_string_pretty(&v)?);
     if let Some(e) = error_of(&v) {
         bail!("{e}");
@@ -209,6 +245,7 @@ pub fn result(id: &str, out: Option<&Path>, exports: &ExportOpts, z: &ZenohOpts)
     if let Some(dir) = out {
         crate::output::check_out_dir(dir)?;
     }
+    z.client()?;
     let s = z.session()?;
     fetch_result(&s, id, out, exports, z).map(|_| ())
 }
@@ -221,7 +258,7 @@ fn fetch_result(
     exports: &ExportOpts,
     z: &ZenohOpts,
 ) -> Result<Value> {
-    let v = ask(s, &keys::result(id), Vec::new(), z.timeout())?;
+    let v = ask(s, &keys::result(&z.client()?, id), Vec::new(), z.timeout())?;
     if let Some(e) = error_of(&v) {
         bail!("{e}");
     }

@@ -48,6 +48,8 @@ pub struct Options {
     pub max_missions: usize,
     /// The most bytes of mission text planning or running at once.
     pub max_inflight_bytes: usize,
+    /// The most missions of one client planning or running at once.
+    pub max_missions_per_client: usize,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -70,6 +72,8 @@ impl State {
 }
 
 struct Entry {
+    /// The client that submitted it: the only one its status, result and events are for.
+    client: String,
     state: State,
     text: Arc<String>,
     plan: Option<Arc<StoredPlan>>,
@@ -108,8 +112,8 @@ struct Coordinator {
     /// Worker tokens seen alive (at most [`MAX_TOKENS`]).
     tokens: Mutex<HashSet<String>>,
     workers_refused: AtomicU64,
-    /// Idempotency key → mission id.
-    keys: Mutex<HashMap<String, String>>,
+    /// (client, idempotency key) → mission id.
+    keys: Mutex<HashMap<(String, String), String>>,
     submitting: Mutex<()>,
 }
 
@@ -145,7 +149,7 @@ pub fn run(opts: Options) -> Result<(), BusError> {
     // Declare the front door first so that clients are served while missions resume.
     let front = c
         .session
-        .declare_queryable(keys::MISSIONS_ALL)
+        .declare_queryable(keys::FRONT_DOOR_ALL)
         .wait()
         .map_err(BusError::zenoh)?;
     let stats = c
@@ -220,7 +224,7 @@ pub fn run(opts: Options) -> Result<(), BusError> {
             }
         });
     }
-    tracing::info!("coordinator ready: front door on {}", keys::SUBMIT);
+    tracing::info!("coordinator ready: front door on {}", keys::FRONT_DOOR_ALL);
     while let Ok(q) = front.recv() {
         let payload = net::bytes_of(q.payload());
         let key = q.attachment().map(|a| a.to_bytes().into_owned());

@@ -49,6 +49,10 @@ struct Args {
     /// and sent with every one of its jobs); default 64 MiB.
     #[arg(long, default_value_t = 64 << 20)]
     max_inflight_bytes: usize,
+    /// The most missions of one client planning or running at once; its further submissions
+    /// get a "busy" answer while other clients' are accepted.
+    #[arg(long, default_value_t = 16)]
+    max_missions_per_client: usize,
     /// Initial guess of every leg: si, bi, vi, ci or cr (as `uavmp plan --guess`).
     #[arg(long, default_value = "ci")]
     guess: String,
@@ -92,6 +96,7 @@ fn main() -> anyhow::Result<()> {
         max_workers: a.max_workers.max(1),
         max_missions: a.max_missions.max(1),
         max_inflight_bytes: a.max_inflight_bytes,
+        max_missions_per_client: a.max_missions_per_client.max(1),
     };
     uavmp_coordinator::run(opts)?;
     Ok(())

@@ -5,12 +5,15 @@ use super::*;
 
 impl Coordinator {
     pub(crate) fn event(&self, id: &str, event: &str, detail: Option<String>) {
-        let (legs_done, legs_total) = self
+        let Some((client, legs_done, legs_total)) = self
             .missions
             .lock()
             .unwrap()
             .get(id)
-            .map_or((0, 0), |e| (e.done.len(), e.legs_total()));
+            .map(|e| (e.client.clone(), e.done.len(), e.legs_total()))
+        else {
+            return;
+        };
         let ev = Event {
             event: event.into(),
             mission_id: id.into(),
@@ -18,7 +21,10 @@ impl Coordinator {
             legs_total,
             detail,
         };
-        let _ = self.session.put(keys::events(id), json(&ev)).wait();
+        let _ = self
+            .session
+            .put(keys::events(&client, id), json(&ev))
+            .wait();
     }
 
     pub(crate) fn fail(&self, id: &str, reason: String) {
@@ -102,15 +108,29 @@ impl Coordinator {
     }
 
     pub(crate) fn enqueue(&self, id: &str, legs: impl IntoIterator<Item = u32>) {
+        let Some(client) = self.client_of(id) else {
+            return;
+        };
         let mut q = self.queue.lock().unwrap();
         for leg in legs {
-            q.push_back(id, leg);
+            q.push_back(&client, id, leg);
         }
         self.queue_cv.notify_all();
     }
 
+    pub(crate) fn client_of(&self, id: &str) -> Option<String> {
+        self.missions
+            .lock()
+            .unwrap()
+            .get(id)
+            .map(|e| e.client.clone())
+    }
+
     pub(crate) fn requeue_front(&self, id: &str, leg: u32) {
-        self.queue.lock().unwrap().push_front(id, leg);
+        let Some(client) = self.client_of(id) else {
+            return;
+        };
+        self.queue.lock().unwrap().push_front(&client, id, leg);
         self.queue_cv.notify_all();
     }
 
@@ -120,8 +140,16 @@ impl Coordinator {
             let Some(text) = self.store.mission(&id) else {
                 continue;
             };
+            // Missions stored before clients had names belong to the anonymous client.
+            let client = self
+                .store
+                .client(&id)
+                .unwrap_or_else(|| keys::ANONYMOUS.to_string());
             if let Some(k) = self.store.key(&id) {
-                self.keys.lock().unwrap().insert(k, id.clone());
+                self.keys
+                    .lock()
+                    .unwrap()
+                    .insert((client.clone(), k), id.clone());
             }
             let plan = self.store.plan(&id).map(Arc::new);
             let done: BTreeSet<u32> = self.store.legs_done(&id).into_iter().collect();
@@ -138,6 +166,7 @@ impl Coordinator {
             self.missions.lock().unwrap().insert(
                 id.clone(),
                 Entry {
+                    client,
                     state: state.clone(),
                     text: Arc::new(text),
                     plan,

@@ -1,53 +1,119 @@
-//! The legs waiting for a worker, taken in turn across missions: a mission's legs keep their
-//! order, but each mission with legs waiting gets the next worker in round-robin, so that a
-//! small mission is not stuck behind every leg of a large one submitted before it.
+//! The legs waiting for a worker, taken in turn across clients and, within a client, across
+//! its missions: a mission's legs keep their order, each client with legs waiting gets the
+//! next worker in round-robin, and in its turn so does each of its missions. A small mission
+//! is not stuck behind every leg of a large one submitted before it, and a client with many
+//! missions gets no more workers than a client with one.
 
 use std::collections::{HashMap, VecDeque};
+use std::hash::Hash;
 
+/// Round-robin over keys, each with items that keep their order.
+#[derive(Debug)]
+struct Turns<K, V> {
+    /// Keys with items waiting, in turn order.
+    order: VecDeque<K>,
+    items: HashMap<K, VecDeque<V>>,
+}
+
+impl<K, V> Default for Turns<K, V> {
+    fn default() -> Self {
+        Turns {
+            order: VecDeque::new(),
+            items: HashMap::new(),
+        }
+    }
+}
+
+impl<K: Clone + Eq + Hash, V> Turns<K, V> {
+    /// Adds an item last for its key; `first`: first for its key, and the key first in turn.
+    fn push(&mut self, k: &K, v: V, first: bool) {
+        let q = self.items.entry(k.clone()).or_default();
+        let was_idle = q.is_empty();
+        if first {
+            q.push_front(v);
+            if let Some(p) = self.order.iter().position(|o| o == k) {
+                self.order.remove(p);
+            }
+            self.order.push_front(k.clone());
+        } else {
+            q.push_back(v);
+            if was_idle {
+                self.order.push_back(k.clone());
+            }
+        }
+    }
+
+    /// The first item of the key whose turn it is; the key then goes last if it has more.
+    fn pop(&mut self) -> Option<(K, V)> {
+        let k = self.order.pop_front()?;
+        let q = self.items.get_mut(&k).expect("a key in turn has items");
+        let v = q.pop_front().expect("a key in turn has items");
+        if q.is_empty() {
+            self.items.remove(&k);
+        } else {
+            self.order.push_back(k.clone());
+        }
+        Some((k, v))
+    }
+}
+
+/// Clients in turn, each with its missions in turn, each with its legs in order.
 #[derive(Debug, Default)]
 pub struct LegQueue {
-    /// Missions with legs waiting, in turn order.
-    turns: VecDeque<String>,
-    legs: HashMap<String, VecDeque<u32>>,
+    clients: Turns<String, ()>,
+    missions: HashMap<String, Turns<String, u32>>,
+    len: usize,
 }
 
 impl LegQueue {
+    fn push(&mut self, client: &str, id: &str, leg: u32, first: bool) {
+        let client = client.to_string();
+        let ms = self.missions.entry(client.clone()).or_default();
+        let was_idle = ms.order.is_empty();
+        ms.push(&id.to_string(), leg, first);
+        // The client level holds one marker per client with legs waiting.
+        if first && !was_idle {
+            self.clients.items.remove(&client);
+            self.clients.order.retain(|c| *c != client);
+        }
+        if first || was_idle {
+            self.clients.push(&client, (), first);
+        }
+        self.len += 1;
+    }
+
     /// Adds a leg at the end of its mission's legs.
-    pub fn push_back(&mut self, id: &str, leg: u32) {
-        let q = self.legs.entry(id.to_string()).or_default();
-        q.push_back(leg);
-        if q.len() == 1 {
-            self.turns.push_back(id.to_string());
-        }
+    pub fn push_back(&mut self, client: &str, id: &str, leg: u32) {
+        self.push(client, id, leg, false)
     }
 
-    /// Puts a leg back first in its mission's legs, and its mission first in turn (a leg
-    /// that came back from a failed worker goes out again at once).
-    pub fn push_front(&mut self, id: &str, leg: u32) {
-        let q = self.legs.entry(id.to_string()).or_default();
-        q.push_front(leg);
-        if q.len() == 1 {
-            self.turns.push_front(id.to_string());
-        }
+    /// Puts a leg back first in its mission's legs, its mission first in its client's turn
+    /// and its client first in turn: a leg that came back from a failed worker goes out
+    /// again at once.
+    pub fn push_front(&mut self, client: &str, id: &str, leg: u32) {
+        self.push(client, id, leg, true)
     }
 
-    /// The next leg: the first of the mission whose turn it is; that mission then goes to
-    /// the end of the turns if it has more.
+    /// The next leg (mission id, leg).
     pub fn pop(&mut self) -> Option<(String, u32)> {
-        let id = self.turns.pop_front()?;
-        let q = self.legs.get_mut(&id).expect("a mission in turn has legs");
-        let leg = q.pop_front().expect("a mission in turn has legs");
-        if q.is_empty() {
-            self.legs.remove(&id);
+        let (client, ()) = self.clients.pop()?;
+        let ms = self
+            .missions
+            .get_mut(&client)
+            .expect("a client in turn has missions");
+        let (id, leg) = ms.pop().expect("a client in turn has legs");
+        if ms.order.is_empty() {
+            self.missions.remove(&client);
         } else {
-            self.turns.push_back(id.clone());
+            self.clients.push(&client, (), false);
         }
+        self.len -= 1;
         Some((id, leg))
     }
 
     /// Legs waiting in all.
     pub fn len(&self) -> usize {
-        self.legs.values().map(VecDeque::len).sum()
+        self.len
     }
 }
 
@@ -55,41 +121,64 @@ impl LegQueue {
 mod tests {
     use super::*;
 
+    fn drain(q: &mut LegQueue) -> Vec<String> {
+        std::iter::from_fn(|| q.pop())
+            .map(|(m, l)| format!("{m}{l}"))
+            .collect()
+    }
+
     #[test]
     fn missions_take_turns_and_keep_their_order() {
         let mut q = LegQueue::default();
         for leg in 0..5 {
-            q.push_back("big", leg);
+            q.push_back("c", "big", leg);
         }
-        q.push_back("small", 0);
-        q.push_back("small", 1);
-        let order: Vec<(String, u32)> = std::iter::from_fn(|| q.pop()).collect();
-        let names: Vec<String> = order.iter().map(|(m, l)| format!("{m}{l}")).collect();
+        q.push_back("c", "small", 0);
+        q.push_back("c", "small", 1);
+        assert_eq!(q.len(), 7);
         assert_eq!(
-            names,
+            drain(&mut q),
             ["big0", "small0", "big1", "small1", "big2", "big3", "big4"]
         );
         assert_eq!(q.len(), 0);
     }
 
     #[test]
+    fn clients_take_turns_whatever_their_number_of_missions() {
+        let mut q = LegQueue::default();
+        // Ann submits three missions of two legs, then Bob one of three.
+        for m in ["a1", "a2", "a3"] {
+            for leg in 0..2 {
+                q.push_back("ann", m, leg);
+            }
+        }
+        for leg in 0..3 {
+            q.push_back("bob", "b1", leg);
+        }
+        assert_eq!(
+            drain(&mut q),
+            [
+                "a10", "b10", "a20", "b11", "a30", "b12", "a11", "a21", "a31"
+            ]
+        );
+    }
+
+    #[test]
     fn a_returned_leg_goes_out_first() {
         let mut q = LegQueue::default();
-        q.push_back("a", 0);
-        q.push_back("a", 1);
-        q.push_back("b", 0);
-        let (m, l) = q.pop().unwrap();
-        assert_eq!((m.as_str(), l), ("a", 0));
-        q.push_front("a", 0);
-        assert_eq!(q.len(), 3);
-        // "a" had legs left, so it keeps its turn after "b"; its returned leg is its first.
-        let order: Vec<String> = std::iter::from_fn(|| q.pop())
-            .map(|(m, l)| format!("{m}{l}"))
-            .collect();
-        assert_eq!(order, ["b0", "a0", "a1"]);
-        // A mission with nothing waiting comes first when a leg is returned.
-        q.push_back("c", 0);
-        q.push_front("d", 3);
-        assert_eq!(q.pop().unwrap(), ("d".to_string(), 3));
+        q.push_back("c", "a", 0);
+        q.push_back("c", "a", 1);
+        q.push_back("c", "b", 0);
+        q.push_back("d", "x", 0);
+        assert_eq!(q.pop().unwrap(), ("a".to_string(), 0));
+        q.push_front("c", "a", 0);
+        assert_eq!(q.len(), 4);
+        // Client c and its mission a come first again, though both had legs waiting.
+        assert_eq!(drain(&mut q), ["a0", "x0", "b0", "a1"]);
+        // A client with nothing waiting comes first when a leg of it is returned.
+        q.push_back("c", "m", 0);
+        q.push_front("e", "n", 3);
+        assert_eq!(q.pop().unwrap(), ("n".to_string(), 3));
+        assert_eq!(q.len(), 1);
     }
 }

@@ -1,7 +1,8 @@
 //! Crash-safe storage of missions and results: one folder per mission, every file written
 //! to a temporary name, synced, then renamed into place (and the folder synced), so that a
 //! file either exists whole or not at all. Layout:
-//! `missions/<id>/{mission.json, plan.json, legs/<k>.json, result.json, failed.txt}`.
+//! `missions/<id>/{client, idempotency-key, mission.json, plan.json, attempts.json, legs/<k>.json,
+//! result.json, failed.txt}`.
 
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
@@ -84,6 +85,18 @@ impl Store {
     /// a stored mission always has its key.
     pub fn put_key(&self, id: &str, key: &str) -> std::io::Result<()> {
         write_atomic(&self.dir(id).join("idempotency-key"), key.as_bytes())
+    }
+
+    /// The client that submitted a mission, stored before the mission itself.
+    pub fn put_client(&self, id: &str, client: &str) -> std::io::Result<()> {
+        write_atomic(&self.dir(id).join("client"), client.as_bytes())
+    }
+
+    /// The submitting client, if it is stored and a valid name.
+    pub fn client(&self, id: &str) -> Option<String> {
+        fs::read_to_string(self.dir(id).join("client"))
+            .ok()
+            .filter(|c| uavmp_bus::keys::valid_id(c))
     }
 
     pub fn key(&self, id: &str) -> Option<String> {

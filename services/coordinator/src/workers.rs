@@ -136,7 +136,7 @@ impl Coordinator {
             if !alive.load(Ordering::SeqCst) {
                 return None;
             }
-            let mut refused_here = Vec::new();
+            let mut refused_here: Vec<(String, String, u32)> = Vec::new();
             let mut found = None;
             while let Some((id, leg)) = q.pop() {
                 let mut ms = self.missions.lock().unwrap();
@@ -148,7 +148,7 @@ impl Coordinator {
                     .get(&leg)
                     .is_some_and(|r| r.iter().any(|(x, _)| x == w))
                 {
-                    refused_here.push((id, leg));
+                    refused_here.push((e.client.clone(), id, leg));
                     continue;
                 }
                 let Some(plan) = e.plan.clone() else { continue };
@@ -180,8 +180,8 @@ impl Coordinator {
                 found = Some((id, leg, job));
                 break;
             }
-            for (id, leg) in refused_here.into_iter().rev() {
-                q.push_front(&id, leg);
+            for (client, id, leg) in refused_here.into_iter().rev() {
+                q.push_front(&client, &id, leg);
             }
             if found.is_some() {
                 return found;

@@ -350,9 +350,23 @@ pub fn ask(s: &zenoh::Session, key: &str, payload: Vec<u8>, timeout: Duration) -
     }
 }
 
-/// Submits a mission file's text; the `{"mission_id"}` or `{"error"}` answer.
+/// The client name the tests submit as: the common name of the certificate `uavmp certs`
+/// makes for a client, so that the same helpers work under access control.
+pub const CLIENT: &str = "client";
+
+/// Submits a mission file's text as [`CLIENT`]; the `{"mission_id"}` or `{"error"}` answer.
 pub fn submit(s: &zenoh::Session, text: &[u8]) -> Value {
-    ask(s, keys::SUBMIT, text.to_vec(), Duration::from_secs(30))
+    submit_as(s, CLIENT, text)
+}
+
+/// Submits a mission file's text as `client`.
+pub fn submit_as(s: &zenoh::Session, client: &str, text: &[u8]) -> Value {
+    ask(
+        s,
+        &keys::submit(client),
+        text.to_vec(),
+        Duration::from_secs(30),
+    )
 }
 
 /// Submits the test mission; its id (panics with the answer if it is refused).
@@ -368,7 +382,12 @@ pub fn submit_tiny(s: &zenoh::Session) -> String {
 pub fn wait_done(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
     let t0 = Instant::now();
     loop {
-        let st = ask(s, &keys::status(id), Vec::new(), Duration::from_secs(60));
+        let st = ask(
+            s,
+            &keys::status(CLIENT, id),
+            Vec::new(),
+            Duration::from_secs(60),
+        );
         let state = st["state"].as_str().unwrap_or("");
         if state == "done" || state == "failed" || t0.elapsed() > timeout {
             return st;
@@ -379,7 +398,12 @@ pub fn wait_done(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
 
 /// The result document of a finished mission.
 pub fn result(s: &zenoh::Session, id: &str) -> Value {
-    ask(s, &keys::result(id), Vec::new(), Duration::from_secs(60))
+    ask(
+        s,
+        &keys::result(CLIENT, id),
+        Vec::new(),
+        Duration::from_secs(60),
+    )
 }
 
 /// Runs `uavmp plan` on a mission file and returns its result.json.

@@ -95,14 +95,14 @@ fn bad_input_on_every_port_is_refused_and_the_stack_keeps_serving() {
     }
     let v = ask(
         &s,
-        "uavmp/missions/nope/status",
+        "uavmp/clients/client/missions/nope/status",
         Vec::new(),
         Duration::from_secs(10),
     );
     assert!(v["error"].as_str().unwrap().contains("no mission"));
     let v = ask(
         &s,
-        "uavmp/missions/x/y/z",
+        "uavmp/clients/client/x/y/z",
         Vec::new(),
         Duration::from_secs(10),
     );
@@ -321,7 +321,12 @@ fn a_mission_waits_for_a_missing_assigner_and_a_new_one_finishes_it() {
     let v = submit(&s, &std::fs::read(tiny_mission()).unwrap());
     let id = v["mission_id"].as_str().expect("accepted").to_string();
     std::thread::sleep(Duration::from_secs(2));
-    let stt = ask(&s, &keys::status(&id), Vec::new(), Duration::from_secs(10));
+    let stt = ask(
+        &s,
+        &keys::status(CLIENT, &id),
+        Vec::new(),
+        Duration::from_secs(10),
+    );
     assert_eq!(stt["state"], "planning", "{stt}");
     let c = st.coordinator.as_mut().unwrap();
     assert!(
@@ -456,18 +461,29 @@ fn ids_are_random_and_idempotency_keys_hold_across_restarts() {
     st.start_coordinator();
     let s = st.client();
     let text = std::fs::read(tiny_mission()).unwrap();
-    let with_key = |s: &zenoh::Session, text: &[u8], key: &str| -> serde_json::Value {
-        let r = uavmp_bus::net::get_once_with(
-            s,
-            keys::SUBMIT,
-            text.to_vec(),
-            Some(key.as_bytes().to_vec()),
-            Duration::from_secs(30),
-        )
-        .unwrap()
-        .expect("an answer");
-        serde_json::from_slice(&r.unwrap_or_else(|e| e)).unwrap()
-    };
+    // Asked until the front door answers (a session may not know the queryable yet).
+    let with_key_as =
+        |s: &zenoh::Session, client: &str, text: &[u8], key: &str| -> serde_json::Value {
+            let t0 = std::time::Instant::now();
+            loop {
+                let r = uavmp_bus::net::get_once_with(
+                    s,
+                    &keys::submit(client),
+                    text.to_vec(),
+                    Some(key.as_bytes().to_vec()),
+                    Duration::from_secs(30),
+                )
+                .unwrap();
+                match r {
+                    Some(r) => return serde_json::from_slice(&r.unwrap_or_else(|e| e)).unwrap(),
+                    None if t0.elapsed() < Duration::from_secs(30) => {
+                        std::thread::sleep(Duration::from_millis(100))
+                    }
+                    None => panic!("no answer"),
+                }
+            }
+        };
+    let with_key = |s: &zenoh::Session, text: &[u8], key: &str| with_key_as(s, CLIENT, text, key);
     let a = with_key(&s, &text, "client-7:job-1")["mission_id"]
         .as_str()
         .unwrap()
@@ -477,6 +493,12 @@ fn ids_are_random_and_idempotency_keys_hold_across_restarts() {
         .unwrap()
         .to_string();
     assert_eq!(a, b, "the same key made two missions");
+    // Keys are per client: another client's key of the same text is its own mission.
+    let other = with_key_as(&s, "bob", &text, "client-7:job-1");
+    assert!(
+        other["mission_id"].is_string() && other["mission_id"] != a.as_str(),
+        "{other}"
+    );
     let c = submit(&s, &text)["mission_id"]
         .as_str()
         .unwrap()
@@ -578,12 +600,18 @@ fn fake_worker_tokens_cannot_crowd_out_an_honest_worker() {
 }
 
 /// A large mission submitted first does not hold a small one behind all its legs: missions
-/// take turns for the worker. Beyond --max-missions in flight a submission is refused as
-/// busy, with the numbers.
+/// take turns for the worker. Beyond --max-missions-per-client of one client, and beyond
+/// --max-missions in all, a submission is refused as busy, with the numbers; a client does
+/// not see another's missions.
 #[test]
 fn a_small_mission_is_not_stuck_behind_a_large_one_and_busy_is_said() {
     let mut st = Stack::new("fair");
-    st.coordinator_args = vec!["--max-missions".into(), "2".into()];
+    st.coordinator_args = vec![
+        "--max-missions".into(),
+        "3".into(),
+        "--max-missions-per-client".into(),
+        "2".into(),
+    ];
     st.start_coordinator();
     let s = st.client();
     let big_text = std::fs::read(repo_root().join("missions/paper-3uav-5tgt.json")).unwrap();
@@ -592,17 +620,53 @@ fn a_small_mission_is_not_stuck_behind_a_large_one_and_busy_is_said() {
         .unwrap()
         .to_string();
     let small = submit_tiny(&s);
-    let busy = submit(&s, &std::fs::read(tiny_mission()).unwrap());
+    let tiny = std::fs::read(tiny_mission()).unwrap();
+    let busy = submit(&s, &tiny);
     assert_eq!(busy["busy"], true, "{busy}");
     assert!(
-        busy["error"].as_str().unwrap().contains("the limit is 2"),
+        busy["error"]
+            .as_str()
+            .unwrap()
+            .contains("the limit per client is 2"),
         "{busy}"
     );
+    assert_eq!(busy["client"], CLIENT, "{busy}");
+    // Another client still gets in, up to the limit of the stack.
+    let bobs = submit_as(&s, "bob", &tiny)["mission_id"]
+        .as_str()
+        .expect("bob's mission is accepted")
+        .to_string();
+    let busy = submit_as(&s, "carol", &tiny);
+    assert_eq!(busy["busy"], true, "{busy}");
+    assert!(
+        busy["error"].as_str().unwrap().contains("the limit is 3"),
+        "{busy}"
+    );
+    // Bob asks for the first client's mission in his namespace: it does not exist for him.
+    for key in [keys::status("bob", &small), keys::result("bob", &small)] {
+        let v = ask(&s, &key, Vec::new(), Duration::from_secs(10));
+        assert!(
+            v["error"].as_str().unwrap().contains("no mission"),
+            "{key}: {v}"
+        );
+    }
+    let b = ask(
+        &s,
+        &keys::status("bob", &bobs),
+        Vec::new(),
+        Duration::from_secs(10),
+    );
+    assert!(b["state"].is_string(), "{b}");
     // Both planned before the worker comes, so that the queue holds both missions' legs.
     for id in [&big, &small] {
         let t0 = std::time::Instant::now();
         loop {
-            let stt = ask(&s, &keys::status(id), Vec::new(), Duration::from_secs(10));
+            let stt = ask(
+                &s,
+                &keys::status(CLIENT, id),
+                Vec::new(),
+                Duration::from_secs(10),
+            );
             if stt["state"] == "running" {
                 break;
             }
@@ -613,7 +677,12 @@ fn a_small_mission_is_not_stuck_behind_a_large_one_and_busy_is_said() {
     st.start_worker("only");
     let stt = wait_done(&s, &small, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}");
-    let b = ask(&s, &keys::status(&big), Vec::new(), Duration::from_secs(10));
+    let b = ask(
+        &s,
+        &keys::status(CLIENT, &big),
+        Vec::new(),
+        Duration::from_secs(10),
+    );
     assert_eq!(
         b["state"], "running",
         "the large mission finished first: {b}"
@@ -624,7 +693,7 @@ fn a_small_mission_is_not_stuck_behind_a_large_one_and_busy_is_said() {
     );
     let stt = wait_done(&s, &big, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}");
-    // Room again.
+    // Room again (bob's mission is done by now or still running: one place is free).
     let again = submit(&s, &std::fs::read(tiny_mission()).unwrap());
     assert!(again["mission_id"].is_string(), "{again}");
 }
@@ -712,7 +781,8 @@ fn an_oversized_submission_is_dropped_and_the_front_door_goes_on() {
     st.start_coordinator();
     let s = st.client();
     let huge = vec![b' '; 64 << 20];
-    let r = uavmp_bus::net::get_once(&s, keys::SUBMIT, huge, Duration::from_secs(10)).unwrap();
+    let r =
+        uavmp_bus::net::get_once(&s, &keys::submit(CLIENT), huge, Duration::from_secs(10)).unwrap();
     // Had the coordinator read it, it would say at once that it is over 4 MiB; zenoh's own
     // "Timeout" is all that comes back.
     let timed_out = match &r {

@@ -252,7 +252,15 @@ fn access_control_keeps_every_identity_to_its_role() {
     let short = Duration::from_secs(3);
     // A rogue client (a certificate of the CA, role client) tries every other role.
     let rogue = session("rogue");
-    let front = rogue.declare_queryable(keys::SUBMIT).wait().unwrap();
+    // Its queryables on the honest client's front door and on all of it.
+    let front = rogue
+        .declare_queryable(&keys::submit(CLIENT))
+        .wait()
+        .unwrap();
+    let front_all = rogue
+        .declare_queryable(keys::FRONT_DOOR_ALL)
+        .wait()
+        .unwrap();
     let jobs = rogue
         .declare_queryable(keys::worker_jobs("rogue"))
         .wait()
@@ -262,7 +270,14 @@ fn access_control_keeps_every_identity_to_its_role() {
         .declare_token(keys::worker("rogue"))
         .wait()
         .unwrap();
-    let events = rogue.declare_subscriber(keys::MISSIONS_ALL).wait().unwrap();
+    let events = rogue
+        .declare_subscriber(keys::FRONT_DOOR_ALL)
+        .wait()
+        .unwrap();
+    let client_events = rogue
+        .declare_subscriber(keys::client_all(CLIENT))
+        .wait()
+        .unwrap();
     assert!(
         net::get_once(&rogue, keys::COORDINATOR_STATS, Vec::new(), short)
             .unwrap()
@@ -270,12 +285,22 @@ fn access_control_keeps_every_identity_to_its_role() {
         "a client read the stats"
     );
     std::thread::sleep(Duration::from_secs(1));
-    // An honest client's mission goes to the coordinator, not to the rogue's queryable.
+    // An honest client's mission goes to the coordinator, not to the rogue's queryable;
+    // the client may follow its own mission's events.
     let client = session("client");
-    let text = std::fs::read(tiny_mission()).unwrap();
-    let r = net::get_once(&client, keys::SUBMIT, text, Duration::from_secs(30))
-        .unwrap()
+    let own_events = client
+        .declare_subscriber(keys::client_all(CLIENT))
+        .wait()
         .unwrap();
+    let text = std::fs::read(tiny_mission()).unwrap();
+    let r = net::get_once(
+        &client,
+        &keys::submit(CLIENT),
+        text,
+        Duration::from_secs(30),
+    )
+    .unwrap()
+    .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&r.unwrap_or_else(|e| e)).unwrap();
     let id = v["mission_id"]
         .as_str()
@@ -283,7 +308,7 @@ fn access_control_keeps_every_identity_to_its_role() {
         .to_string();
     let t0 = std::time::Instant::now();
     loop {
-        let r = net::get_once(&client, &keys::status(&id), Vec::new(), short)
+        let r = net::get_once(&client, &keys::status(CLIENT, &id), Vec::new(), short)
             .unwrap()
             .unwrap();
         let st: serde_json::Value = serde_json::from_slice(&r.unwrap_or_else(|e| e)).unwrap();
@@ -294,16 +319,48 @@ fn access_control_keeps_every_identity_to_its_role() {
         std::thread::sleep(Duration::from_millis(200));
     }
     assert!(
-        front.try_recv().ok().flatten().is_none(),
+        front.try_recv().ok().flatten().is_none() && front_all.try_recv().ok().flatten().is_none(),
         "the rogue's front door got a query"
     );
+    let mut seen_events = 0;
+    while let Ok(Some(e)) = own_events.try_recv() {
+        assert!(
+            e.key_expr().as_str().contains(&id),
+            "{}",
+            e.key_expr().as_str()
+        );
+        seen_events += 1;
+    }
+    assert!(
+        seen_events >= 2,
+        "the client saw {seen_events} of its events"
+    );
+    // The rogue cannot read the client's mission, even knowing its id: no answer at all
+    // (its own queryables gone, which would answer its own queries).
+    front.undeclare().wait().unwrap();
+    front_all.undeclare().wait().unwrap();
+    for key in [keys::status(CLIENT, &id), keys::result(CLIENT, &id)] {
+        assert!(
+            net::get_once(&rogue, &key, Vec::new(), short)
+                .unwrap()
+                .is_none(),
+            "the rogue read {key}"
+        );
+    }
+    // In its own namespace the id names nothing.
+    let r = net::get_once(&rogue, &keys::status("rogue", &id), Vec::new(), short)
+        .unwrap()
+        .expect("the rogue's own namespace is answered");
+    let v: serde_json::Value = serde_json::from_slice(&r.unwrap_or_else(|e| e)).unwrap();
+    assert!(v["error"].as_str().unwrap().contains("no mission"), "{v}");
     assert!(
         jobs.try_recv().ok().flatten().is_none(),
         "the rogue got a job"
     );
     assert!(
-        events.try_recv().ok().flatten().is_none(),
-        "the rogue saw another mission's events"
+        events.try_recv().ok().flatten().is_none()
+            && client_events.try_recv().ok().flatten().is_none(),
+        "the rogue saw another client's events"
     );
     assert!(
         !t.coordinator.log_text().contains("worker rogue is up"),
@@ -329,7 +386,7 @@ fn access_control_keeps_every_identity_to_its_role() {
     let w = session("worker");
     let text = std::fs::read(tiny_mission()).unwrap();
     assert!(
-        net::get_once(&w, keys::SUBMIT, text, short)
+        net::get_once(&w, &keys::submit(CLIENT), text, short)
             .unwrap()
             .is_none(),
         "a worker's certificate submitted a mission"
@@ -432,7 +489,12 @@ fn an_eavesdropper_on_the_wire_reads_nothing_of_a_mission() {
         .as_str()
         .expect("accepted through the relay")
         .to_string();
-    let st = ask(&s, &keys::status(&id), Vec::new(), Duration::from_secs(10));
+    let st = ask(
+        &s,
+        &keys::status(CLIENT, &id),
+        Vec::new(),
+        Duration::from_secs(10),
+    );
     assert!(st["state"].is_string(), "{st}");
     let seen = seen.lock().unwrap();
     assert!(
@@ -440,7 +502,7 @@ fn an_eavesdropper_on_the_wire_reads_nothing_of_a_mission() {
         "the relay carried only {} bytes",
         seen.len()
     );
-    for secret in [&marker[..], b"uavmp/missions", id.as_bytes()] {
+    for secret in [&marker[..], b"uavmp/clients", id.as_bytes()] {
         assert!(
             !contains(&seen, secret),
             "{:?} crossed the wire in clear",

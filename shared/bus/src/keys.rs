@@ -1,23 +1,37 @@
-//! Key expressions of the uavmp stack (docs/protocol.md). Mission and worker ids are single
-//! key chunks: [`valid_id`] refuses anything zenoh would read as a wildcard or a separator.
+//! Key expressions of the uavmp stack (docs/protocol.md). Mission, worker and client names
+//! are single key chunks: [`valid_id`] refuses anything zenoh would read as a wildcard or a
+//! separator.
+//!
+//! The front door is one namespace per client, `uavmp/clients/<client>/…`: under access
+//! control a client's certificate lets it reach only its own namespace (docs/deploy.md), so
+//! the client named in a key is the one who asks, and its missions, their status, results
+//! and events are its own.
 
-/// Front door: `get` with a mission file as payload answers `{"mission_id"}` or `{"error"}`.
-pub const SUBMIT: &str = "uavmp/missions/submit";
 /// Everything under the front door (one queryable serves submit, status and result).
-pub const MISSIONS_ALL: &str = "uavmp/missions/**";
+pub const FRONT_DOOR_ALL: &str = "uavmp/clients/**";
+/// The client of a stack without access control that names none (`--client`).
+pub const ANONYMOUS: &str = "anonymous";
 /// Liveliness tokens of the workers: `uavmp/workers/<worker id>`.
 pub const WORKERS_ALL: &str = "uavmp/workers/*";
 /// Coordinator counters (`{"rejected_internal", "rejected_submissions", ...}`).
 pub const COORDINATOR_STATS: &str = "uavmp/coordinator/stats";
 
-pub fn status(mission_id: &str) -> String {
-    format!("uavmp/missions/{mission_id}/status")
+/// A client's namespace, `uavmp/clients/<client>/**` (what its access control allows).
+pub fn client_all(client: &str) -> String {
+    format!("uavmp/clients/{client}/**")
 }
-pub fn result(mission_id: &str) -> String {
-    format!("uavmp/missions/{mission_id}/result")
+/// Front door: `get` with a mission file as payload answers `{"mission_id"}` or `{"error"}`.
+pub fn submit(client: &str) -> String {
+    format!("uavmp/clients/{client}/submit")
 }
-pub fn events(mission_id: &str) -> String {
-    format!("uavmp/missions/{mission_id}/events")
+pub fn status(client: &str, mission_id: &str) -> String {
+    format!("uavmp/clients/{client}/missions/{mission_id}/status")
+}
+pub fn result(client: &str, mission_id: &str) -> String {
+    format!("uavmp/clients/{client}/missions/{mission_id}/result")
+}
+pub fn events(client: &str, mission_id: &str) -> String {
+    format!("uavmp/clients/{client}/missions/{mission_id}/events")
 }
 /// Liveliness token of a worker.
 pub fn worker(worker_id: &str) -> String {
@@ -64,26 +78,43 @@ impl Stage {
     }
 }
 
-/// What a query on the front door asks for.
+/// What a query on the front door asks for, and which client asks.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum FrontDoor<'a> {
-    Submit,
-    Status(&'a str),
-    Result(&'a str),
-    /// A key under `uavmp/missions/` that names nothing.
+    Submit {
+        client: &'a str,
+    },
+    Status {
+        client: &'a str,
+        id: &'a str,
+    },
+    Result {
+        client: &'a str,
+        id: &'a str,
+    },
+    /// A key under the front door that names nothing.
     Unknown,
 }
 
 pub fn front_door(key: &str) -> FrontDoor<'_> {
-    if key == SUBMIT {
-        return FrontDoor::Submit;
+    let Some((client, rest)) = key
+        .strip_prefix("uavmp/clients/")
+        .and_then(|r| r.split_once('/'))
+    else {
+        return FrontDoor::Unknown;
+    };
+    if !valid_id(client) {
+        return FrontDoor::Unknown;
     }
-    let Some(rest) = key.strip_prefix("uavmp/missions/") else {
+    if rest == "submit" {
+        return FrontDoor::Submit { client };
+    }
+    let Some(rest) = rest.strip_prefix("missions/") else {
         return FrontDoor::Unknown;
     };
     match rest.split_once('/') {
-        Some((id, "status")) if valid_id(id) => FrontDoor::Status(id),
-        Some((id, "result")) if valid_id(id) => FrontDoor::Result(id),
+        Some((id, "status")) if valid_id(id) => FrontDoor::Status { client, id },
+        Some((id, "result")) if valid_id(id) => FrontDoor::Result { client, id },
         _ => FrontDoor::Unknown,
     }
 }
@@ -117,12 +148,37 @@ mod tests {
 
     #[test]
     fn front_door_keys_are_told_apart() {
-        assert_eq!(front_door(SUBMIT), FrontDoor::Submit);
-        assert_eq!(front_door(&status("m1")), FrontDoor::Status("m1"));
-        assert_eq!(front_door(&result("m-2.x")), FrontDoor::Result("m-2.x"));
-        assert_eq!(front_door("uavmp/missions/m1/other"), FrontDoor::Unknown);
-        assert_eq!(front_door("uavmp/missions/*/status"), FrontDoor::Unknown);
-        assert_eq!(front_door("uavmp/missions/a/b/status"), FrontDoor::Unknown);
+        assert_eq!(
+            front_door(&submit("ann")),
+            FrontDoor::Submit { client: "ann" }
+        );
+        assert_eq!(
+            front_door(&status("ann", "m1")),
+            FrontDoor::Status {
+                client: "ann",
+                id: "m1"
+            }
+        );
+        assert_eq!(
+            front_door(&result("b_2", "m-2.x")),
+            FrontDoor::Result {
+                client: "b_2",
+                id: "m-2.x"
+            }
+        );
+        for bad in [
+            "uavmp/clients/ann/missions/m1/other",
+            "uavmp/clients/ann/missions/*/status",
+            "uavmp/clients/*/submit",
+            "uavmp/clients/**/submit",
+            "uavmp/clients/ann/missions/a/b/status",
+            "uavmp/clients/ann/status",
+            "uavmp/clients/submit",
+            "uavmp/missions/submit",
+        ] {
+            assert_eq!(front_door(bad), FrontDoor::Unknown, "{bad}");
+        }
+        assert!(client_all("ann").starts_with("uavmp/clients/ann/"));
         assert_eq!(worker_of(&worker("w1")), Some("w1"));
         assert_eq!(worker_of("uavmp/workers/**"), None);
         let t = Stage::Assigner.token("h1", "a-2");

@@ -196,7 +196,7 @@ pub struct SubmitReply {
     pub mission_id: String,
 }
 
-/// Front door: `uavmp/missions/<id>/status`.
+/// Front door: `uavmp/clients/<client>/missions/<id>/status`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StatusReply {
     /// `planning`, `running`, `done` or `failed`.
@@ -207,7 +207,7 @@ pub struct StatusReply {
     pub reason: Option<String>,
 }
 
-/// Published on `uavmp/missions/<id>/events` as JSON.
+/// Published on `uavmp/clients/<client>/missions/<id>/events` as JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     /// `accepted`, `graph`, `waiting`, `planned`, `leg_done`, `redispatched`, `done` or
