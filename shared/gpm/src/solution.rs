@@ -2,7 +2,6 @@
 //! transcription's own polynomials, docs/specification.md "Stage 3") and resampling on a ≤ 1 s grid for output.
 
 use crate::lg::LgInterval;
-use crate::sqp::{SolveStats, SolveStatus};
 
 #[derive(Debug, Clone)]
 pub struct IntervalSolution {
@@ -115,5 +114,72 @@ impl GpmSolution {
             }
         }
         out
+    }
+}
+
+/// How a solve ended. Never an error: an unconverged leg is an answer too.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolveStatus {
+    Converged,
+    IterationLimit,
+    /// Shown locally: the elastic QP, which minimises the linearised violation, cannot
+    /// reduce it at an iterate that still violates the constraints.
+    Infeasible {
+        reason: String,
+    },
+    /// The solver gave up (a QP failed in every mode); this proves nothing about the leg.
+    SolverFailed {
+        reason: String,
+    },
+}
+
+impl SolveStatus {
+    pub fn is_converged(&self) -> bool {
+        matches!(self, SolveStatus::Converged)
+    }
+}
+
+/// Counters and timings of one solve.
+#[derive(Debug, Clone, Default)]
+pub struct SolveStats {
+    pub qps: usize,
+    pub elastic_qps: usize,
+    /// QPs re-solved with 100× Hessian regularisation after a numerical failure.
+    pub regularised_retries: usize,
+    pub line_search_failures: usize,
+    pub ipm_iterations: usize,
+    pub qp_rebuilds: usize,
+    /// QPs solved by the warm-started dual active-set method (accepted because they
+    /// satisfied the full QP's optimality conditions; with `least_squares_multiplier_start`
+    /// also its first, multiplier-only QP), and attempts that were not accepted.
+    pub active_set_qps: usize,
+    pub active_set_rejections: usize,
+    /// QPs of the coarse-mesh start (`LegOptions::coarse_start_interval_s`), included in
+    /// the counts above.
+    pub coarse_qps: usize,
+    /// QPs of the refinement re-solve (`LegOptions::refine_above_m`), included above.
+    pub refine_qps: usize,
+    pub time_s: f64,
+    pub qp_time_s: f64,
+    pub n_variables: usize,
+    pub n_rows: usize,
+    pub final_violation: f64,
+}
+
+impl SolveStats {
+    /// Adds the work of another solve of the same leg (a coarse start, a refinement).
+    pub fn absorb(&mut self, o: &SolveStats) {
+        self.qps += o.qps;
+        self.elastic_qps += o.elastic_qps;
+        self.regularised_retries += o.regularised_retries;
+        self.line_search_failures += o.line_search_failures;
+        self.ipm_iterations += o.ipm_iterations;
+        self.qp_rebuilds += o.qp_rebuilds;
+        self.active_set_qps += o.active_set_qps;
+        self.active_set_rejections += o.active_set_rejections;
+        self.coarse_qps += o.coarse_qps;
+        self.refine_qps += o.refine_qps;
+        self.time_s += o.time_s;
+        self.qp_time_s += o.qp_time_s;
     }
 }
