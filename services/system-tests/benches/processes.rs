@@ -2,7 +2,7 @@
 //! wall time of the article's mission through the zenoh front door with 1 and 2 workers,
 //! legs per second, and the latency of a 1 MB graph through the stack's two carriers
 //! (iceoryx2 on one host, zenoh TCP loopback across hosts). Prints a table for docs/benchmarks.md; asserts nothing about speed.
-//! `UAVMP_BENCH_QUICK=1` uses the 2-UAV test mission instead of the article's.
+//! `-- --quick` uses the 2-UAV test mission instead of the article's.
 
 use std::time::{Duration, Instant};
 use uavmp_bus::graph::{EdgeRow, GraphHeader, GraphPublisher, GraphSubscriber};
@@ -128,7 +128,7 @@ fn iceoryx2_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
 }
 
 fn main() {
-    let quick = std::env::var_os("UAVMP_BENCH_QUICK").is_some();
+    let quick = std::env::args().skip(1).any(|a| a == "--quick");
     let mission = if quick {
         tiny_mission()
     } else {

@@ -1,10 +1,10 @@
 //! Stage 2 benchmark: seeded random instances shaped like the article's study (3–7 UAVs,
 //! 10–34 targets) and 20 × 200, against the exact optimum where it is known, then the
 //! min-max mTSP set (TSPLIB eil51, berlin52, eil76, rat99, m = 2, 3, 5, 7) against LKH-3.
-//! `cargo bench -p uavmp-assign -- [filter]` (or UAVMP_BENCH_FILTER) runs the cases whose
-//! name contains the filter; UAVMP_MTSP_SECONDS overrides the 10 s per mTSP case;
-//! UAVMP_BENCH_REFERENCE_S=60 adds, where the exact optimum is unknown, a 60 s run
-//! (another seed) to compare against.
+//! `cargo bench -p uavmp-assign --bench assign -- [FILTER] [--mtsp-seconds S]
+//! [--reference-s S] [--tsplib-dir DIR]`: FILTER runs the cases whose name contains it;
+//! `--mtsp-seconds` overrides the 10 s per mTSP case; `--reference-s 60` adds, where the
+//! exact optimum is unknown, a 60 s run (another seed) to compare against.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -65,26 +65,36 @@ fn article_instance(seed: u64, m: usize, n: usize, lambda: f64) -> Problem {
     Problem::new(lambda, n, &uavs).expect("valid")
 }
 
-fn tsplib_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(std::env::var("UAVMP_TSPLIB_DIR").ok()?);
-    d.is_dir().then_some(d)
+/// What to run.
+#[derive(clap::Parser)]
+struct Args {
+    /// Run the cases whose name contains this.
+    filter: Option<String>,
+    /// Time limit of each min-max mTSP case (s).
+    #[arg(long, default_value_t = 10.0)]
+    mtsp_seconds: f64,
+    /// Where the exact optimum is unknown, also a run of this many seconds (another seed)
+    /// to compare against.
+    #[arg(long)]
+    reference_s: Option<f64>,
+    /// A folder of TSPLIB .tsp files (eil51, berlin52, eil76, rat99).
+    #[arg(long)]
+    tsplib_dir: Option<PathBuf>,
+    /// Passed by `cargo bench`; ignored.
+    #[arg(long, hide = true)]
+    bench: bool,
 }
 
 fn main() {
-    let filter = std::env::var("UAVMP_BENCH_FILTER")
-        .ok()
-        .or_else(|| std::env::args().skip(1).find(|a| !a.starts_with("--")));
+    let args = <Args as clap::Parser>::parse();
+    let filter = args.filter.clone();
     let wanted = |name: &str| filter.as_ref().is_none_or(|f| name.contains(f.as_str()));
-    let mtsp_s: f64 = std::env::var("UAVMP_MTSP_SECONDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10.0);
+    let mtsp_s = args.mtsp_seconds;
+    let tsplib_dir = || args.tsplib_dir.clone().filter(|d| d.is_dir());
 
     println!("## Random instances shaped like the article's study (λ = 0.5, costs in s)");
     println!();
-    let reference_s: Option<f64> = std::env::var("UAVMP_BENCH_REFERENCE_S")
-        .ok()
-        .and_then(|s| s.parse().ok());
+    let reference_s = args.reference_s;
     println!(
         "| case | UAVs × targets | exact F (time) | heuristic F | time | limit | work (M) | stop | gap |"
     );
@@ -172,7 +182,7 @@ fn main() {
     println!();
     let Some(dir) = tsplib_dir() else {
         println!(
-            "TSPLIB files not found (set UAVMP_TSPLIB_DIR to a folder of TSPLIB .tsp files): skipped"
+            "TSPLIB files not found (pass --tsplib-dir, a folder of TSPLIB .tsp files): skipped"
         );
         return;
     };

@@ -1,10 +1,49 @@
 //! The 8 aircraft legs of the article's mission (Table 4 assignment) from the straight-line
 //! guess SI: per-leg t_f, status, QPs, time, ms per QP, verification end error and the
-//! flight's character. `cargo bench -p uavmp-gpm` (set GPM_VERBOSE=1 for SQP traces,
-//! GPM_LEGS=0,3 to pick legs).
+//! flight's character. `cargo bench -p uavmp-gpm --bench legs -- [--legs 0,3] [--verbose]
+//! [...]` (`-- --help` lists the knobs).
 
+use clap::Parser;
 use std::time::Instant;
 use uavmp_gpm::{LegOptions, article_legs, solve_leg_si};
+
+/// Knobs of the solver for experiments; the defaults are `LegOptions::default()`.
+#[derive(Parser)]
+struct Args {
+    /// Legs to solve, by index (0-7); default all.
+    #[arg(long, value_delimiter = ',')]
+    legs: Option<Vec<usize>>,
+    /// SQP trace per iteration.
+    #[arg(long)]
+    verbose: bool,
+    /// Clarabel's tolerances.
+    #[arg(long)]
+    qp_tol: Option<f64>,
+    /// Control penalty ε on α̇ and μ̇.
+    #[arg(long)]
+    penalty: Option<f64>,
+    /// Longest interval (s) of the coarse start mesh; 0 = no coarse start.
+    #[arg(long)]
+    coarse: Option<f64>,
+    /// First multipliers from a least-squares KKT solve.
+    #[arg(long)]
+    ls_multipliers: bool,
+    /// Every QP by Clarabel (no dual active-set warm starts).
+    #[arg(long)]
+    no_active_set: bool,
+    /// LG points per interval.
+    #[arg(long)]
+    n: Option<usize>,
+    /// Longest interval (s) of the mesh.
+    #[arg(long)]
+    max_interval: Option<f64>,
+    /// The mesh's duration as a multiple of the guess's.
+    #[arg(long)]
+    margin: Option<f64>,
+    /// Passed by `cargo bench`; ignored.
+    #[arg(long, hide = true)]
+    bench: bool,
+}
 
 fn main() {
     // The solver's trace is `tracing` events: RUST_LOG=uavmp_gpm=trace shows the active-set
@@ -16,45 +55,29 @@ fn main() {
         )
         .with_writer(std::io::stderr)
         .try_init();
+    let a = Args::parse();
     let mut opts = LegOptions::default();
-    opts.sqp.verbose = std::env::var("GPM_VERBOSE").is_ok();
-    if let Some(t) = std::env::var("GPM_QP_TOL")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
+    opts.sqp.verbose = a.verbose;
+    if let Some(t) = a.qp_tol {
         opts.sqp.qp_tol = t;
     }
-    if let Some(e) = std::env::var("GPM_PENALTY")
-        .ok()
-        .and_then(|s| s.parse::<f64>().ok())
-    {
+    if let Some(e) = a.penalty {
         opts.sqp.control_penalty = vec![e, e, 0.0];
     }
-    if let Some(h) = std::env::var("GPM_COARSE")
-        .ok()
-        .and_then(|s| s.parse::<f64>().ok())
-    {
+    if let Some(h) = a.coarse {
         opts.coarse_start_interval_s = (h > 0.0).then_some(h);
     }
-    if std::env::var("GPM_LS_MULTIPLIERS").is_ok() {
-        opts.sqp.least_squares_multiplier_start = true;
-    }
-    if std::env::var("GPM_NO_ACTIVE_SET").is_ok() {
+    opts.sqp.least_squares_multiplier_start |= a.ls_multipliers;
+    if a.no_active_set {
         opts.sqp.active_set_qps = false;
     }
-    if let Some(n) = std::env::var("GPM_N").ok().and_then(|s| s.parse().ok()) {
+    if let Some(n) = a.n {
         opts.points_per_interval = n;
     }
-    if let Some(h) = std::env::var("GPM_MAX_INTERVAL")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
+    if let Some(h) = a.max_interval {
         opts.max_interval_s = h;
     }
-    if let Some(m) = std::env::var("GPM_MARGIN")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
+    if let Some(m) = a.margin {
         opts.duration_margin = m;
     }
     println!(
@@ -66,9 +89,7 @@ fn main() {
         opts.sqp.control_penalty,
         opts.sqp.active_set_qps
     );
-    let pick: Option<Vec<usize>> = std::env::var("GPM_LEGS")
-        .ok()
-        .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect());
+    let pick = a.legs;
     println!(
         "{:<22} {:>5} {:>9} {:<11} {:>4} {:>4} {:>6} {:>5} {:>8} {:>7} {:>9} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6}",
         "leg",

@@ -3,14 +3,8 @@
 //! CI and CR. Prints per-leg solve time and QPs, convergence rates, the share of legs on
 //! which each guess reaches the best optimum found (the article's Figure 12) and the ratio
 //! of each guess's path length to the optimised trajectory's (Figure 11).
-//! `GUESS_BENCH_PER_CLASS` (default 5) sets the random legs per class, `GUESS_BENCH_ONLY`
-//! = "paper" or "random" one part, `GUESS_BENCH_KINDS` = "ci,cr" (say) the guesses,
-//! `GUESS_BENCH_MARGIN` the mesh's duration margin (`LegOptions::duration_margin`),
-//! `GUESS_BENCH_N` the LG points per interval, `GUESS_BENCH_MAX_INTERVAL` the longest
-//! interval (s), `GUESS_BENCH_NO_REFINE=1` switches the mesh refinement off,
-//! `GUESS_BENCH_COARSE` = h (s) sets `LegOptions::coarse_start_interval_s` (0: off), and
-//! `GUESS_BENCH_CSV` = a path writes every solve as a CSV row there, to compare runs leg by
-//! leg.
+//! Knobs are arguments: `cargo bench -p uavmp-pipeline --bench guesses -- --per-class 5
+//! --only random --kinds ci,cr --csv out.csv` (`-- --help` lists them all).
 
 use std::collections::BTreeMap;
 use uavmp_gpm::LegOptions;
@@ -41,43 +35,71 @@ struct Row {
     ratio: f64,
 }
 
+/// What to run; the defaults are the bench's standard run.
+#[derive(clap::Parser)]
+struct Args {
+    /// Random legs per class.
+    #[arg(long, default_value_t = 5)]
+    per_class: usize,
+    /// One part only: paper or random.
+    #[arg(long, value_parser = ["paper", "random"])]
+    only: Option<String>,
+    /// Guesses to run (si, bi, vi, ci, cr); default all.
+    #[arg(long, value_delimiter = ',')]
+    kinds: Option<Vec<String>>,
+    /// The mesh's duration margin (`LegOptions::duration_margin`).
+    #[arg(long)]
+    margin: Option<f64>,
+    /// LG points per interval.
+    #[arg(long)]
+    n: Option<usize>,
+    /// Longest interval (s) of the mesh.
+    #[arg(long)]
+    max_interval: Option<f64>,
+    /// No mesh refinement.
+    #[arg(long)]
+    no_refine: bool,
+    /// Longest interval (s) of the coarse start mesh (0: no coarse start).
+    #[arg(long)]
+    coarse: Option<f64>,
+    /// Write every solve as a CSV row here, to compare runs leg by leg.
+    #[arg(long)]
+    csv: Option<std::path::PathBuf>,
+    /// Passed by `cargo bench`; ignored.
+    #[arg(long, hide = true)]
+    bench: bool,
+}
+
 fn main() {
-    let only = std::env::var("GUESS_BENCH_ONLY").unwrap_or_default();
-    let per_class: usize = std::env::var("GUESS_BENCH_PER_CLASS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(5);
+    let a = <Args as clap::Parser>::parse();
+    let only = a.only.clone().unwrap_or_default();
+    let per_class = a.per_class;
     let mut opts = LegOptions::default();
-    if let Some(m) = std::env::var("GUESS_BENCH_MARGIN")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(m) = a.margin {
         opts.duration_margin = m;
     }
-    if let Some(n) = std::env::var("GUESS_BENCH_N")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(n) = a.n {
         opts.points_per_interval = n;
     }
-    if std::env::var("GUESS_BENCH_NO_REFINE").is_ok() {
+    if a.no_refine {
         opts.refine_above_m = None;
     }
-    if let Some(h) = std::env::var("GUESS_BENCH_MAX_INTERVAL")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(h) = a.max_interval {
         opts.max_interval_s = h;
     }
-    if let Some(h) = std::env::var("GUESS_BENCH_COARSE")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
+    if let Some(h) = a.coarse {
         opts.coarse_start_interval_s = (h > 0.0).then_some(h);
     }
-    let kinds: Vec<GuessKind> = match std::env::var("GUESS_BENCH_KINDS") {
-        Ok(list) => list.split(',').filter_map(GuessKind::parse).collect(),
-        Err(_) => GuessKind::ALL.to_vec(),
+    let kinds: Vec<GuessKind> = match &a.kinds {
+        Some(list) => {
+            let k: Vec<GuessKind> = list.iter().filter_map(|g| GuessKind::parse(g)).collect();
+            if k.len() != list.len() {
+                eprintln!("--kinds: each of {list:?} must be one of si, bi, vi, ci, cr");
+                std::process::exit(2);
+            }
+            k
+        }
+        None => GuessKind::ALL.to_vec(),
     };
     let mut rows: Vec<(usize, Row)> = Vec::new();
     let mut leg_id = 0;
@@ -175,7 +197,7 @@ fn main() {
         }
         eprintln!();
     }
-    if let Ok(path) = std::env::var("GUESS_BENCH_CSV") {
+    if let Some(path) = &a.csv {
         let mut csv = String::from("leg,class,guess,converged,t_f_s,qps,solve_ms,end_error_m\n");
         for (id, r) in &rows {
             csv.push_str(&format!(
@@ -189,7 +211,7 @@ fn main() {
                 r.err_m
             ));
         }
-        std::fs::write(&path, csv).expect("GUESS_BENCH_CSV is writable");
+        std::fs::write(path, csv).expect("the --csv file is writable");
     }
     // Best optimum per leg over the guesses that converged.
     let mut best: BTreeMap<usize, f64> = BTreeMap::new();

@@ -2,7 +2,7 @@
 //! `cargo run --release -p uavmp-pipeline --example leg_trace -- LEG GUESS` (LEG = 0..7, the
 //! article's legs in the order of `uavmp plan`, or CLASS:K, leg K of a class of the random
 //! study, e.g. BAWO:75; GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
-//! totals. `GPM_COARSE=h` sets the coarse-start interval (s; 0: no coarse start),
+//! totals. `--coarse h` (after LEG GUESS) sets the coarse-start interval (s; 0: no coarse start),
 //! `RUST_LOG=uavmp_gpm=trace` also traces the warm-started active-set QPs.
 
 use uavmp_gpm::LegOptions;
@@ -33,9 +33,10 @@ fn main() {
         .unwrap_or(GuessKind::Ci);
     let mut opts = LegOptions::default();
     opts.sqp.verbose = true;
-    if let Some(h) = std::env::var("GPM_COARSE")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
+    if let Some(h) = args
+        .iter()
+        .position(|a| a == "--coarse")
+        .and_then(|i| args.get(i + 1)?.parse::<f64>().ok())
     {
         opts.coarse_start_interval_s = (h > 0.0).then_some(h);
     }
