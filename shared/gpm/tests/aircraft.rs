@@ -15,7 +15,7 @@ mod derivatives_common {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig { cases: 200, rng_seed: proptest::test_runner::RngSeed::Fixed(20261217), ..ProptestConfig::default() })]
     #[test]
     fn dynamics_match_the_model(
         x in -5e4f64..5e4, y in -5e4f64..5e4, h in 2000f64..10000.0, v in 180f64..300.0,

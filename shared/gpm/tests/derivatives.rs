@@ -55,7 +55,7 @@ impl OcpProblem for Toy {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(16))]
+    #![proptest_config(ProptestConfig { cases: 16, rng_seed: proptest::test_runner::RngSeed::Fixed(20261217), ..ProptestConfig::default() })]
     #[test]
     fn toy_jacobian_matches_finite_differences(vals in prop::collection::vec(-1.5f64..1.5, 64)) {
         let mesh = Mesh::uniform(2, 3);

@@ -135,7 +135,7 @@ fn arb_case() -> impl Strategy<Value = (StateRad, StateRad, Vec<Obstacle>)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, rng_seed: proptest::test_runner::RngSeed::Fixed(20261217), ..ProptestConfig::default() })]
 
     #[test]
     fn planned_paths_keep_every_invariant((a, b, obstacles) in arb_case()) {
