@@ -53,15 +53,82 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         s: &SqpSettings,
         elastic: bool,
     ) -> (Qp, Vec<usize>, Vec<u64>) {
+        let p = self.lagrangian_hessian(
+            &it.z,
+            &it.y,
+            &it.zp,
+            lins,
+            Some((s.hessian_clip_rel, s.mirror_negative_curvature)),
+            s.hessian_reg,
+        );
+        let rows = self.constraint_rows(&it.z, lins, res, s.between_margin, Some(s.tf_trust));
+        let n_eq_nl = self.lay.n_defect_rows() + self.lay.n_quad_rows();
+        let ConstraintRows {
+            mut a,
+            mut b,
+            m_eq,
+            path_rows,
+            between_ids,
+        } = rows;
+        let mut row = b.len();
+        let mut q = self.objective_gradient(&it.z);
+        let mut nv = self.lay.nvar;
+        if elastic {
+            // Slacks: c + JΔ + p − n = 0 on the nonlinear equality rows and
+            // g + GΔ + p ≥ 0 on the path rows, all slacks ≥ 0 at an ℓ1 price.
+            let mut slack_rows = Vec::new();
+            for r in 0..n_eq_nl {
+                a.push(r, nv, 1.0);
+                a.push(r, nv + 1, -1.0);
+                slack_rows.push(nv);
+                slack_rows.push(nv + 1);
+                nv += 2;
+            }
+            for pr in 0..path_rows.len() {
+                a.push(m_eq + pr, nv, -1.0);
+                slack_rows.push(nv);
+                nv += 1;
+            }
+            for &sv in &slack_rows {
+                a.push(row, sv, -1.0);
+                b.push(0.0);
+                row += 1;
+            }
+            q.resize(nv, s.elastic_penalty);
+        }
+        let m_in = row - m_eq;
+        (
+            Qp {
+                p,
+                q,
+                a,
+                b,
+                m_eq,
+                m_in,
+                nvar: nv,
+            },
+            path_rows,
+            between_ids,
+        )
+    }
+
+    /// The Lagrangian Hessian L = f + yᵀc − zpᵀg over the NLP's variables, upper triangle as
+    /// triplets in a fixed order: the node blocks (each made positive semidefinite when
+    /// `psd` = (clip, mirror) says how, `crate::eigen::project_psd`), plus `diag` and the
+    /// control penalty's curvature on the diagonal. `y`: the defect (and end-state)
+    /// multipliers; `zp`: every path constraint's, node-major.
+    pub(crate) fn lagrangian_hessian(
+        &self,
+        z: &[f64],
+        y: &[f64],
+        zp: &[f64],
+        lins: &[NodeLin],
+        psd: Option<(f64, bool)>,
+        diag: f64,
+    ) -> Triplets {
         let lay = &self.lay;
-        let (n, m, np) = (lay.n, lay.m, self.n_path);
-        let nz = n + m;
-        let z = &it.z;
-        let t = z[lay.t];
+        let (n, np) = (lay.n, self.n_path);
         let nvar = lay.nvar;
-        let q0 = lay.n_defect_rows();
-        let n_eq_nl = q0 + lay.n_quad_rows();
-        // Hessian.
         let mut p = Triplets::default();
         let bv = &self.block_vars;
         let nb = bv.len() + 1;
@@ -69,10 +136,12 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let mut mu = vec![0.0; n];
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
             // The end-state rows are linear: only the defects carry curvature.
-            mu.copy_from_slice(&it.y[node * n..(node + 1) * n]);
-            zeta.copy_from_slice(&it.zp[node * np..(node + 1) * np]);
+            mu.copy_from_slice(&y[node * n..(node + 1) * n]);
+            zeta.copy_from_slice(&zp[node * np..(node + 1) * np]);
             let mut h = self.node_hessian(z, node, &lins[node], &mu, &zeta);
-            crate::eigen::project_psd(&mut h, nb, s.hessian_clip_rel, s.mirror_negative_curvature);
+            if let Some((clip, mirror)) = psd {
+                crate::eigen::project_psd(&mut h, nb, clip, mirror);
+            }
             let base = lay.x(j, k);
             for a in 0..nb {
                 let ga = if a + 1 == nb { lay.t } else { base + bv[a] };
@@ -83,10 +152,33 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             }
         }
         for v in 0..nvar {
-            p.push(v, v, s.hessian_reg + 2.0 * self.quad_obj[v]);
+            p.push(v, v, diag + 2.0 * self.quad_obj[v]);
         }
-        let mut q = self.objective_gradient(z);
-        // Constraint rows.
+        p
+    }
+
+    /// The constraint rows of an iterate in the QP's form AΔ + s = b: first the equality
+    /// rows (defects, end states, fixed variables; b = −c), then the inequality rows
+    /// r(z) + ∇rᵀΔ ≥ 0 as −∇rᵀΔ + s = r(z): path rows (those the problem calls relevant or
+    /// that are violated), the polynomials' bounds between the nodes (where within
+    /// `between_margin` of the range from a bound; +∞: all, negative: none), and, with
+    /// `bound_rows` = Some(t_f trust share), every variable's bounds (t_f's also within the
+    /// trust share of t_f).
+    pub(crate) fn constraint_rows(
+        &self,
+        z: &[f64],
+        lins: &[NodeLin],
+        res: &crate::transcription::Residuals,
+        between_margin: f64,
+        bound_rows: Option<f64>,
+    ) -> ConstraintRows {
+        let lay = &self.lay;
+        let (n, m, np) = (lay.n, lay.m, self.n_path);
+        let nz = n + m;
+        let t = z[lay.t];
+        let nvar = lay.nvar;
+        let q0 = lay.n_defect_rows();
+        let n_eq_nl = q0 + lay.n_quad_rows();
         let mut a = Triplets::default();
         let mut b = Vec::new();
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
@@ -154,7 +246,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         // Bounds of the polynomials between the nodes, rows only where the value is near a
         // bound (linear rows: each QP step meets them exactly).
         let mut between_ids = Vec::new();
-        if s.between_margin >= 0.0 {
+        if between_margin >= 0.0 {
             for (j, pts) in self.between.iter().enumerate() {
                 for (pi, pt) in pts.iter().enumerate() {
                     for var in (0..n + m).filter(|&v| self.between_vars[v]) {
@@ -183,7 +275,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                         let id = (1u64 << 61) | ((((j * 64 + pi) * 64 + var) as u64) << 1);
                         // Upper then lower bound: sign·(value) ≤ slack.
                         for (sign, slack, tag) in [(1.0, bd.hi - v, 1), (-1.0, v - bd.lo, 0)] {
-                            if slack <= s.between_margin * range {
+                            if slack <= between_margin * range {
                                 for &(c, w) in &terms {
                                     a.push(row, c, sign * w);
                                 }
@@ -196,66 +288,49 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                 }
             }
         }
-        for v in 0..nvar {
-            let bd = self.bounds[v];
-            if bd.lo == bd.hi {
-                continue;
-            }
-            let (mut lo, mut hi) = (bd.lo - z[v], bd.hi - z[v]);
-            if v == lay.t {
-                lo = lo.max(-s.tf_trust * t);
-                hi = hi.min(s.tf_trust * t);
-            }
-            if lo.is_finite() {
-                a.push(row, v, -1.0);
-                b.push(-lo);
-                row += 1;
-            }
-            if hi.is_finite() {
-                a.push(row, v, 1.0);
-                b.push(hi);
-                row += 1;
+        if let Some(tf_trust) = bound_rows {
+            for v in 0..nvar {
+                let bd = self.bounds[v];
+                if bd.lo == bd.hi {
+                    continue;
+                }
+                let (mut lo, mut hi) = (bd.lo - z[v], bd.hi - z[v]);
+                if v == lay.t {
+                    lo = lo.max(-tf_trust * t);
+                    hi = hi.min(tf_trust * t);
+                }
+                if lo.is_finite() {
+                    a.push(row, v, -1.0);
+                    b.push(-lo);
+                    row += 1;
+                }
+                if hi.is_finite() {
+                    a.push(row, v, 1.0);
+                    b.push(hi);
+                    row += 1;
+                }
             }
         }
-        let mut nv = nvar;
-        if elastic {
-            // Slacks: c + JΔ + p − n = 0 on the nonlinear equality rows and
-            // g + GΔ + p ≥ 0 on the path rows, all slacks ≥ 0 at an ℓ1 price.
-            let mut slack_rows = Vec::new();
-            for r in 0..n_eq_nl {
-                a.push(r, nv, 1.0);
-                a.push(r, nv + 1, -1.0);
-                slack_rows.push(nv);
-                slack_rows.push(nv + 1);
-                nv += 2;
-            }
-            for pr in 0..path_rows.len() {
-                a.push(m_eq + pr, nv, -1.0);
-                slack_rows.push(nv);
-                nv += 1;
-            }
-            for &sv in &slack_rows {
-                a.push(row, sv, -1.0);
-                b.push(0.0);
-                row += 1;
-            }
-            q.resize(nv, s.elastic_penalty);
-        }
-        let m_in = row - m_eq;
-        (
-            Qp {
-                p,
-                q,
-                a,
-                b,
-                m_eq,
-                m_in,
-                nvar: nv,
-            },
+        debug_assert_eq!(row, b.len());
+        ConstraintRows {
+            a,
+            b,
+            m_eq,
             path_rows,
             between_ids,
-        )
+        }
     }
+}
+
+/// The constraint rows of an iterate ([`Transcription::constraint_rows`]).
+pub(crate) struct ConstraintRows {
+    pub a: Triplets,
+    pub b: Vec<f64>,
+    /// Equality rows first, this many.
+    pub m_eq: usize,
+    /// The path constraint (node-major index) of each path row, in order.
+    pub path_rows: Vec<usize>,
+    pub between_ids: Vec<u64>,
 }
 
 impl<'a, P: OcpProblem> Transcription<'a, P> {

@@ -6,9 +6,9 @@
 //! and the QP of an iterate), `qp` (sparse assembly and Clarabel), `filter` (line search);
 //! this file is the iteration itself.
 
-mod assembly;
+pub(crate) mod assembly;
 mod filter;
-mod qp;
+pub(crate) mod qp;
 mod settings;
 
 pub use crate::solution::{SolveStats, SolveStatus};

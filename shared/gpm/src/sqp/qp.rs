@@ -10,15 +10,15 @@ use clarabel::solver::{
 /// Triplets of a sparse matrix in a fixed generation order, so that the same code path
 /// always yields the same pattern (structural zeros included) and Clarabel can be updated.
 #[derive(Default)]
-pub(super) struct Triplets {
-    pub(super) r: Vec<usize>,
-    pub(super) c: Vec<usize>,
-    pub(super) v: Vec<f64>,
+pub(crate) struct Triplets {
+    pub(crate) r: Vec<usize>,
+    pub(crate) c: Vec<usize>,
+    pub(crate) v: Vec<f64>,
 }
 
 impl Triplets {
     #[inline]
-    pub(super) fn push(&mut self, r: usize, c: usize, v: f64) {
+    pub(crate) fn push(&mut self, r: usize, c: usize, v: f64) {
         self.r.push(r);
         self.c.push(c);
         self.v.push(v);
@@ -26,16 +26,16 @@ impl Triplets {
 }
 
 /// The CSC pattern of a triplet list and, for every triplet, its slot in nzval.
-pub(super) struct Pattern {
-    pub(super) r: Vec<usize>,
-    pub(super) c: Vec<usize>,
-    pub(super) colptr: Vec<usize>,
-    pub(super) rowval: Vec<usize>,
-    pub(super) slot: Vec<usize>,
+pub(crate) struct Pattern {
+    pub(crate) r: Vec<usize>,
+    pub(crate) c: Vec<usize>,
+    pub(crate) colptr: Vec<usize>,
+    pub(crate) rowval: Vec<usize>,
+    pub(crate) slot: Vec<usize>,
 }
 
 impl Pattern {
-    pub(super) fn new(t: &Triplets, ncols: usize) -> Pattern {
+    pub(crate) fn new(t: &Triplets, ncols: usize) -> Pattern {
         let mut idx: Vec<usize> = (0..t.r.len()).collect();
         idx.sort_unstable_by_key(|&i| (t.c[i], t.r[i]));
         let mut colptr = vec![0usize; ncols + 1];
@@ -62,17 +62,17 @@ impl Pattern {
             slot,
         }
     }
-    pub(super) fn same(&self, t: &Triplets) -> bool {
+    pub(crate) fn same(&self, t: &Triplets) -> bool {
         self.r == t.r && self.c == t.c
     }
-    pub(super) fn values(&self, t: &Triplets) -> Vec<f64> {
+    pub(crate) fn values(&self, t: &Triplets) -> Vec<f64> {
         let mut nz = vec![0.0; self.rowval.len()];
         for (s, v) in self.slot.iter().zip(&t.v) {
             nz[*s] += v;
         }
         nz
     }
-    pub(super) fn csc(&self, m: usize, t: &Triplets) -> CscMatrix<f64> {
+    pub(crate) fn csc(&self, m: usize, t: &Triplets) -> CscMatrix<f64> {
         CscMatrix::new(
             m,
             self.colptr.len() - 1,
