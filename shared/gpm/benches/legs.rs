@@ -40,6 +40,9 @@ struct Args {
     /// The mesh's duration as a multiple of the guess's.
     #[arg(long)]
     margin: Option<f64>,
+    /// Each mesh by the interior-point method (the SQP where it fails).
+    #[arg(long)]
+    ipm: bool,
     /// Passed by `cargo bench`; ignored.
     #[arg(long, hide = true)]
     bench: bool,
@@ -58,6 +61,9 @@ fn main() {
     let a = Args::parse();
     let mut opts = LegOptions::default();
     opts.sqp.verbose = a.verbose;
+    if a.ipm {
+        opts.interior_point = Some(uavmp_gpm::ipm::IpmSettings::default());
+    }
     if let Some(t) = a.qp_tol {
         opts.sqp.qp_tol = t;
     }

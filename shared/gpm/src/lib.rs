@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod active_set;
+pub mod ipm;
 pub mod eigen;
 pub mod flight_check;
 pub mod flown;

@@ -65,6 +65,9 @@ struct Args {
     /// Write every solve as a CSV row here, to compare runs leg by leg.
     #[arg(long)]
     csv: Option<std::path::PathBuf>,
+    /// Each mesh by the interior-point method (the SQP where it fails), no coarse start.
+    #[arg(long)]
+    ipm: bool,
     /// Passed by `cargo bench`; ignored.
     #[arg(long, hide = true)]
     bench: bool,
@@ -86,6 +89,10 @@ fn main() {
     }
     if let Some(h) = a.max_interval {
         opts.max_interval_s = h;
+    }
+    if a.ipm {
+        opts.interior_point = Some(uavmp_gpm::ipm::IpmSettings::default());
+        opts.coarse_start_interval_s = None;
     }
     if let Some(h) = a.coarse {
         opts.coarse_start_interval_s = (h > 0.0).then_some(h);

@@ -43,6 +43,9 @@ pub struct LegOptions {
     /// optimum (t_f within 1 %) with a smaller end error. None: off.
     pub refine_above_m: Option<f64>,
     pub sqp: SqpSettings,
+    /// Solve each mesh by the interior-point method (`crate::ipm`) instead of the SQP,
+    /// falling back to the SQP where it fails.
+    pub interior_point: Option<crate::ipm::IpmSettings>,
     pub integration: IntegrationSettings,
 }
 
@@ -56,6 +59,7 @@ impl Default for LegOptions {
             obstacle_margin_m: 50.0,
             coarse_start_interval_s: Some(COARSE_START_S),
             refine_above_m: Some(REFINE_ABOVE_M),
+            interior_point: None,
             sqp: SqpSettings {
                 control_penalty: LEG_CONTROL_PENALTY.to_vec(),
                 ..SqpSettings::default()
@@ -66,6 +70,22 @@ impl Default for LegOptions {
 }
 
 impl LegOptions {
+    /// One mesh solved by the chosen method: the interior point when set (the SQP where it
+    /// fails: the SQP's statistics then include the interior point's), else the SQP.
+    fn solve_mesh(&self, leg: &AircraftLeg, mesh: &Mesh, guess: &Guess, s: &SqpSettings) -> GpmSolution {
+        let Some(o) = &self.interior_point else {
+            return solve(leg, mesh, guess, s);
+        };
+        let ipm = crate::ipm::solve_ipm(leg, mesh, guess, s, o);
+        if ipm.status.is_converged() {
+            return ipm;
+        }
+        tracing::debug!("interior point did not converge ({:?}); SQP instead", ipm.status);
+        let mut sqp = solve(leg, mesh, guess, s);
+        sqp.stats.absorb(&ipm.stats);
+        sqp
+    }
+
     pub fn mesh_for(&self, duration_s: f64) -> Mesh {
         let k = (duration_s * self.duration_margin / self.max_interval_s).ceil() as usize;
         Mesh::uniform(k.max(self.min_intervals), self.points_per_interval)
@@ -205,7 +225,7 @@ pub fn solve_leg(
         let k = (guess.duration_s() * opts.duration_margin / h).ceil() as usize;
         let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
         if cm.intervals() < mesh.intervals() {
-            let c = solve(&leg, &cm, &first, &fast);
+            let c = opts.solve_mesh(&leg, &cm, &first, &fast);
             if c.status.is_converged() {
                 let r = c.resample(1.0);
                 first = Guess {
@@ -217,7 +237,7 @@ pub fn solve_leg(
             coarse_stats = Some(c.stats);
         }
     }
-    let mut gpm = solve(&leg, &mesh, &first, &opts.sqp);
+    let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp);
     if let Some(c) = coarse_stats {
         // Count the coarse solve in the totals: it is part of this leg's cost.
         gpm.stats.absorb(&c);
@@ -240,7 +260,7 @@ pub fn solve_leg(
         .collect();
     if !missed.is_empty() && leg.obstacles.len() + missed.len() <= MAX_PATH {
         leg.obstacles.extend(missed);
-        let mut again = solve(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
+        let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
         again.stats.absorb(&gpm.stats);
         gpm = again;
         verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
@@ -259,7 +279,7 @@ pub fn solve_leg(
             between_per_gap: opts.sqp.between_per_gap + 1,
             ..opts.sqp.clone()
         };
-        let mut f = solve(&leg, &fine, &own_guess(&gpm), &finer);
+        let mut f = opts.solve_mesh(&leg, &fine, &own_guess(&gpm), &finer);
         f.stats.refine_qps = f.stats.qps;
         // Kept when it is the same optimum (t_f within 1 %) and flies better: flyable where
         // the first was not, else closer to the target.

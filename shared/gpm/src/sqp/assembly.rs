@@ -61,7 +61,8 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             Some((s.hessian_clip_rel, s.mirror_negative_curvature)),
             s.hessian_reg,
         );
-        let rows = self.constraint_rows(&it.z, lins, res, s.between_margin, Some(s.tf_trust));
+        let rows =
+            self.constraint_rows(&it.z, lins, res, s.between_margin, Some(s.tf_trust), false);
         let n_eq_nl = self.lay.n_defect_rows() + self.lay.n_quad_rows();
         let ConstraintRows {
             mut a,
@@ -160,7 +161,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
     /// The constraint rows of an iterate in the QP's form AΔ + s = b: first the equality
     /// rows (defects, end states, fixed variables; b = −c), then the inequality rows
     /// r(z) + ∇rᵀΔ ≥ 0 as −∇rᵀΔ + s = r(z): path rows (those the problem calls relevant or
-    /// that are violated), the polynomials' bounds between the nodes (where within
+    /// that are violated; with `all_paths` every one), the polynomials' bounds between the nodes (where within
     /// `between_margin` of the range from a bound; +∞: all, negative: none), and, with
     /// `bound_rows` = Some(t_f trust share), every variable's bounds (t_f's also within the
     /// trust share of t_f).
@@ -171,6 +172,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         res: &crate::transcription::Residuals,
         between_margin: f64,
         bound_rows: Option<f64>,
+        all_paths: bool,
     ) -> ConstraintRows {
         let lay = &self.lay;
         let (n, m, np) = (lay.n, lay.m, self.n_path);
@@ -232,7 +234,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             let xphys: Vec<f64> = xk.iter().zip(&self.sx).map(|(a, b)| a * b).collect();
             for i in 0..np {
                 let gi = node * np + i;
-                if !self.p.path_relevant(i, &xphys) && res.path[gi] > 0.0 {
+                if !all_paths && !self.p.path_relevant(i, &xphys) && res.path[gi] > 0.0 {
                     continue;
                 }
                 for &(ri, c) in self.jg_pat.iter().filter(|(ri, _)| *ri == i) {

@@ -342,7 +342,7 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     extract(&tr, &it.z, status, stats)
 }
 
-fn extract<P: OcpProblem>(
+pub(crate) fn extract<P: OcpProblem>(
     tr: &Transcription<P>,
     z: &[f64],
     status: SolveStatus,

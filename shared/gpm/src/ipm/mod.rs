@@ -1,0 +1,446 @@
+//! A primal–dual interior-point method on the GPM NLP itself, after the design of IPOPT
+//! (Wächter & Biegler 2006), simplified: a log barrier on the variables' bounds and on
+//! slacks of the inequality rows (path constraints at every node, the polynomials' bounds at
+//! every point between the nodes), Newton steps on the perturbed KKT conditions with the
+//! exact Lagrangian Hessian, inertia correction by a diagonal shift, fraction-to-boundary
+//! rule, filter line search, Fiacco–McCormick barrier updates. One sparse LDLᵀ
+//! factorisation per iteration (`kkt`), on a pattern fixed for the whole solve so that the
+//! fill-reducing ordering is computed once. No restoration phase: a line search that fails
+//! ends the solve as `SolverFailed`, and the caller may try the SQP instead.
+
+mod kkt;
+
+use crate::problem::OcpProblem;
+use crate::solution::{GpmSolution, SolveStats, SolveStatus};
+use crate::sqp::assembly::ConstraintRows;
+use crate::sqp::{Guess, SqpSettings, extract};
+use crate::transcription::{BETWEEN_PER_GAP, Mesh, NodeLin, Transcription};
+use kkt::Kkt;
+use std::time::Instant;
+
+/// Knobs of the interior-point method (the SQP's settings give the problem's: control
+/// penalty, points between the nodes, violation tolerance).
+#[derive(Debug, Clone)]
+pub struct IpmSettings {
+    pub max_iterations: usize,
+    /// Convergence: scaled dual infeasibility and complementarity at most this.
+    pub tol: f64,
+    /// The first barrier parameter.
+    pub mu_init: f64,
+}
+
+impl Default for IpmSettings {
+    fn default() -> Self {
+        IpmSettings {
+            max_iterations: 300,
+            tol: 1e-7,
+            mu_init: 0.1,
+        }
+    }
+}
+
+/// Ax for triplets `a` with `rows` rows.
+fn mul(a: &crate::sqp::qp::Triplets, x: &[f64], rows: usize) -> Vec<f64> {
+    let mut y = vec![0.0; rows];
+    for ((&r, &c), &v) in a.r.iter().zip(&a.c).zip(&a.v) {
+        y[r] += v * x[c];
+    }
+    y
+}
+
+/// Aᵀy for triplets `a` over `cols` columns.
+fn mul_t(a: &crate::sqp::qp::Triplets, y: &[f64], cols: usize) -> Vec<f64> {
+    let mut x = vec![0.0; cols];
+    for ((&r, &c), &v) in a.r.iter().zip(&a.c).zip(&a.v) {
+        x[c] += v * y[r];
+    }
+    x
+}
+
+fn norm_inf(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+/// A variable's finite, non-degenerate bounds (fixed variables are equality rows).
+#[derive(Clone, Copy)]
+struct VarBound {
+    lo: Option<f64>,
+    hi: Option<f64>,
+}
+
+/// The rows and values of the NLP at one point.
+struct Point {
+    lins: Vec<NodeLin>,
+    rows: ConstraintRows,
+    grad: Vec<f64>,
+    f: f64,
+}
+
+impl<P: OcpProblem> Transcription<'_, P> {
+    fn ipm_point(&self, z: &[f64]) -> Point {
+        let lins = self.linearize(z);
+        let res = self.residuals(z);
+        // Every path row and every point between the nodes: the row set (hence the KKT
+        // pattern) stays the same for the whole solve.
+        let rows = self.constraint_rows(z, &lins, &res, f64::INFINITY, None, true);
+        Point {
+            grad: self.objective_gradient(z),
+            f: self.objective(z),
+            lins,
+            rows,
+        }
+    }
+
+    /// Equality values c(z) and inequality values r(z) at a trial point z + αΔ, the
+    /// nonlinear rows evaluated afresh and the linear ones moved along `a_dz` (= AΔ).
+    fn ipm_trial_rows(
+        &self,
+        z: &[f64],
+        at: &Point,
+        a_dz: &[f64],
+        alpha: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let res = self.residuals(z);
+        let rows = &at.rows;
+        let n_eq_nl = self.lay.n_defect_rows() + self.lay.n_quad_rows();
+        let c: Vec<f64> = (0..rows.m_eq)
+            .map(|r| {
+                if r < n_eq_nl {
+                    res.eq[r]
+                } else {
+                    -rows.b[r] + alpha * a_dz[r]
+                }
+            })
+            .collect();
+        let np = rows.path_rows.len();
+        let r: Vec<f64> = (0..rows.b.len() - rows.m_eq)
+            .map(|k| {
+                if k < np {
+                    res.path[rows.path_rows[k]]
+                } else {
+                    // −∇rᵀΔ is the row's A entry: r(z + αΔ) = r(z) − α(AΔ).
+                    rows.b[rows.m_eq + k] - alpha * a_dz[rows.m_eq + k]
+                }
+            })
+            .collect();
+        (c, r)
+    }
+}
+
+/// Solves the problem on the given mesh from the given guess by the interior-point method.
+pub fn solve_ipm<P: OcpProblem>(
+    p: &P,
+    mesh: &Mesh,
+    guess: &Guess,
+    s: &SqpSettings,
+    o: &IpmSettings,
+) -> GpmSolution {
+    let start = Instant::now();
+    let mut tr = Transcription::new(p, mesh);
+    tr.set_control_penalty(&s.control_penalty);
+    if s.between_per_gap != BETWEEN_PER_GAP {
+        tr.set_between_points(s.between_per_gap);
+    }
+    let tr = tr;
+    let lay = &tr.lay;
+    let nvar = lay.nvar;
+    let np = tr.n_path;
+    let tf_guess = tr.p.tf_bound().clamp(guess.t[guess.t.len() - 1] - guess.t[0]);
+    let mut z = tr.initial_point(guess, tf_guess);
+    let bounds: Vec<VarBound> = tr
+        .bounds
+        .iter()
+        .map(|b| {
+            if b.lo == b.hi {
+                VarBound { lo: None, hi: None }
+            } else {
+                VarBound {
+                    lo: b.lo.is_finite().then_some(b.lo),
+                    hi: b.hi.is_finite().then_some(b.hi),
+                }
+            }
+        })
+        .collect();
+    // Strictly inside the bounds (IPOPT's bound push).
+    for (v, b) in z.iter_mut().zip(&bounds) {
+        let range = match (b.lo, b.hi) {
+            (Some(l), Some(h)) => h - l,
+            _ => f64::INFINITY,
+        };
+        if let Some(l) = b.lo {
+            *v = v.max(l + (1e-2 * l.abs().max(1.0)).min(1e-2 * range));
+        }
+        if let Some(h) = b.hi {
+            *v = v.min(h - (1e-2 * h.abs().max(1.0)).min(1e-2 * range));
+        }
+    }
+    let mut stats = SolveStats {
+        n_variables: nvar,
+        ..Default::default()
+    };
+    let mut at = tr.ipm_point(&z);
+    let m_eq = at.rows.m_eq;
+    let m_in = at.rows.b.len() - m_eq;
+    stats.n_rows = m_eq + m_in;
+    let mut sl: Vec<f64> = at.rows.b[m_eq..]
+        .iter()
+        .map(|&r| r.max(1e-2 * r.abs().max(1.0)))
+        .collect();
+    let mut y = vec![0.0; m_eq];
+    let mut lam = vec![1.0; m_in];
+    let mut zl: Vec<f64> = bounds.iter().map(|b| if b.lo.is_some() { 1.0 } else { 0.0 }).collect();
+    let mut zu: Vec<f64> = bounds.iter().map(|b| if b.hi.is_some() { 1.0 } else { 0.0 }).collect();
+    let mut mu = o.mu_init;
+    let mu_min = o.tol / 10.0;
+    let mut filter: Vec<(f64, f64)> = Vec::new();
+    let mut kkt: Option<Kkt> = None;
+    let mut delta_w_last = 0.0f64;
+    let theta = |c: &[f64], r: &[f64], sl: &[f64]| -> f64 {
+        c.iter().map(|x| x.abs()).sum::<f64>()
+            + r.iter().zip(sl).map(|(a, b)| (a - b).abs()).sum::<f64>()
+    };
+    let barrier = |f: f64, z: &[f64], sl: &[f64], mu: f64| -> f64 {
+        let mut phi = f - mu * sl.iter().map(|x| x.ln()).sum::<f64>();
+        for (v, b) in z.iter().zip(&bounds) {
+            if let Some(l) = b.lo {
+                phi -= mu * (v - l).ln();
+            }
+            if let Some(h) = b.hi {
+                phi -= mu * (h - v).ln();
+            }
+        }
+        phi
+    };
+    let c0: Vec<f64> = at.rows.b[..m_eq].iter().map(|x| -x).collect();
+    let theta0 = theta(&c0, &at.rows.b[m_eq..], &sl);
+    let theta_max = 1e4 * theta0.max(1.0);
+    let theta_min = 1e-4 * theta0.max(1.0);
+    let mut status = SolveStatus::IterationLimit;
+    for _iter in 0..o.max_iterations {
+        let _ = ();
+        stats.qps += 1;
+        let rows = &at.rows;
+        let c: Vec<f64> = rows.b[..m_eq].iter().map(|x| -x).collect();
+        let r_in = &rows.b[m_eq..];
+        let (a_eq_t_y, a_in_t_l) = {
+            let mut full = vec![0.0; m_eq + m_in];
+            full[..m_eq].copy_from_slice(&y);
+            full[m_eq..].copy_from_slice(&lam);
+            (mul_t(&rows.a, &full, nvar), ())
+        };
+        let _ = a_in_t_l;
+        // Dual infeasibility ∇f + Aᵀ(y, λ) − z_L + z_U (A_in = −∇r).
+        let rd: Vec<f64> = (0..nvar)
+            .map(|v| at.grad[v] + a_eq_t_y[v] - zl[v] + zu[v])
+            .collect();
+        let primal = norm_inf(&c).max(
+            r_in.iter()
+                .zip(&sl)
+                .fold(0.0f64, |a, (r, s)| a.max((r - s).abs())),
+        );
+        let n_mult = (m_eq + m_in + 2 * nvar) as f64;
+        let s_max = 100.0;
+        let mult_sum: f64 = y.iter().chain(&lam).chain(&zl).chain(&zu).map(|x| x.abs()).sum();
+        let sd = (mult_sum / n_mult).max(s_max) / s_max;
+        let compl = |mu: f64| -> f64 {
+            let mut e = sl
+                .iter()
+                .zip(&lam)
+                .fold(0.0f64, |a, (s, l)| a.max((s * l - mu).abs()));
+            for (v, b) in z.iter().enumerate().map(|(i, v)| (v, &bounds[i])).zip(0..) {
+                let ((zv, bd), i) = (v, b);
+                if let Some(l) = bd.lo {
+                    e = e.max(((zv - l) * zl[i] - mu).abs());
+                }
+                if let Some(h) = bd.hi {
+                    e = e.max(((h - zv) * zu[i] - mu).abs());
+                }
+            }
+            e
+        };
+        let dual = norm_inf(&rd) / sd;
+        if primal <= s.violation_tol && dual <= o.tol && compl(0.0) / sd <= o.tol {
+            status = SolveStatus::Converged;
+            break;
+        }
+        // A smaller barrier once the barrier problem is solved well enough.
+        while mu > mu_min && primal.max(dual).max(compl(mu) / sd) <= 10.0 * mu {
+            mu = mu_min.max((0.2 * mu).min(mu.powf(1.5)));
+            filter.clear();
+        }
+        // The Newton system.
+        let mut zp = vec![0.0; lay.nodes.len() * np];
+        for (k, &gi) in rows.path_rows.iter().enumerate() {
+            zp[gi] = lam[k];
+        }
+        let w = tr.lagrangian_hessian(&z, &y, &zp, &at.lins, None, 0.0);
+        let sigma_z: Vec<f64> = (0..nvar)
+            .map(|v| {
+                let b = bounds[v];
+                b.lo.map_or(0.0, |l| zl[v] / (z[v] - l)) + b.hi.map_or(0.0, |h| zu[v] / (h - z[v]))
+            })
+            .collect();
+        let inv_sigma: Vec<f64> = sl.iter().zip(&lam).map(|(s, l)| s / l).collect();
+        let k = kkt.get_or_insert_with(|| Kkt::new(nvar, m_eq, m_in, &w, &rows.a));
+        let mut rhs = vec![0.0; nvar + m_eq + m_in];
+        for v in 0..nvar {
+            let b = bounds[v];
+            rhs[v] = -(at.grad[v] + a_eq_t_y[v])
+                + b.lo.map_or(0.0, |l| mu / (z[v] - l))
+                - b.hi.map_or(0.0, |h| mu / (h - z[v]));
+        }
+        rhs[nvar..nvar + m_eq].copy_from_slice(&rows.b[..m_eq]);
+        for i in 0..m_in {
+            rhs[nvar + m_eq + i] = r_in[i] - mu / lam[i];
+        }
+        let t_qp = Instant::now();
+        let Some((sol, dw)) = k.solve(&w, &rows.a, &sigma_z, &inv_sigma, &rhs, delta_w_last) else {
+            status = SolveStatus::SolverFailed {
+                reason: "the KKT matrix could not be factorised with the right inertia".into(),
+            };
+            break;
+        };
+        stats.qp_time_s += t_qp.elapsed().as_secs_f64();
+        if dw > 0.0 {
+            stats.regularised_retries += 1;
+        }
+        delta_w_last = dw;
+        let dz = &sol[..nvar];
+        let dy = &sol[nvar..nvar + m_eq];
+        let dl = &sol[nvar + m_eq..];
+        let ds: Vec<f64> = (0..m_in)
+            .map(|i| (mu - sl[i] * lam[i] - sl[i] * dl[i]) / lam[i])
+            .collect();
+        let dzl: Vec<f64> = (0..nvar)
+            .map(|v| {
+                bounds[v]
+                    .lo
+                    .map_or(0.0, |l| mu / (z[v] - l) - zl[v] - zl[v] / (z[v] - l) * dz[v])
+            })
+            .collect();
+        let dzu: Vec<f64> = (0..nvar)
+            .map(|v| {
+                bounds[v]
+                    .hi
+                    .map_or(0.0, |h| mu / (h - z[v]) - zu[v] + zu[v] / (h - z[v]) * dz[v])
+            })
+            .collect();
+        // Fraction to the boundary.
+        let tau = (1.0 - mu).max(0.99);
+        let step_max = |x: &[f64], dx: &[f64]| -> f64 {
+            x.iter().zip(dx).fold(1.0f64, |a, (x, d)| {
+                if *d < 0.0 && *x > 0.0 {
+                    a.min(-tau * x / d)
+                } else {
+                    a
+                }
+            })
+        };
+        let lo_gap: Vec<f64> = (0..nvar).map(|v| bounds[v].lo.map_or(0.0, |l| z[v] - l)).collect();
+        let hi_gap: Vec<f64> = (0..nvar).map(|v| bounds[v].hi.map_or(0.0, |h| h - z[v])).collect();
+        let neg_dz: Vec<f64> = dz.iter().map(|d| -d).collect();
+        let alpha_max = step_max(&sl, &ds)
+            .min(step_max(&lo_gap, dz))
+            .min(step_max(&hi_gap, &neg_dz));
+        let alpha_dual = step_max(&lam, dl)
+            .min(step_max(&zl, &dzl))
+            .min(step_max(&zu, &dzu));
+        // Filter line search on (θ, φ_μ).
+        let th = theta(&c, r_in, &sl);
+        let phi = barrier(at.f, &z, &sl, mu);
+        let mut dphi: f64 = at.grad.iter().zip(dz).map(|(g, d)| g * d).sum::<f64>()
+            - mu * ds.iter().zip(&sl).map(|(d, s)| d / s).sum::<f64>();
+        for v in 0..nvar {
+            if let Some(l) = bounds[v].lo {
+                dphi -= mu * dz[v] / (z[v] - l);
+            }
+            if let Some(h) = bounds[v].hi {
+                dphi += mu * dz[v] / (h - z[v]);
+            }
+        }
+        let a_dz = mul(&rows.a, dz, m_eq + m_in);
+        let mut alpha = alpha_max;
+        let mut accepted = None;
+        while alpha > 1e-12 {
+            let zt: Vec<f64> = z.iter().zip(dz).map(|(a, b)| a + alpha * b).collect();
+            let st: Vec<f64> = sl.iter().zip(&ds).map(|(a, b)| a + alpha * b).collect();
+            let (ct, rt) = tr.ipm_trial_rows(&zt, &at, &a_dz, alpha);
+            let tht = theta(&ct, &rt, &st);
+            let phit = barrier(tr.objective(&zt), &zt, &st, mu);
+            let finite = tht.is_finite() && phit.is_finite();
+            let in_filter = filter
+                .iter()
+                .any(|&(tf, pf)| tht >= tf && phit >= pf);
+            let switching = th <= theta_min
+                && dphi < 0.0
+                && alpha * (-dphi).powf(2.3) > th.powf(1.1);
+            let ok = finite
+                && tht <= theta_max
+                && !in_filter
+                && if switching {
+                    phit <= phi + 1e-4 * alpha * dphi
+                } else {
+                    tht <= (1.0 - 1e-5) * th || phit <= phi - 1e-5 * th
+                };
+            if ok {
+                if !switching || phit > phi + 1e-4 * alpha * dphi {
+                    filter.push(((1.0 - 1e-5) * th, phi - 1e-5 * th));
+                }
+                accepted = Some((zt, st));
+                break;
+            }
+            alpha *= 0.5;
+            stats.line_search_failures += usize::from(alpha <= 1e-12);
+        }
+        let Some((zt, st)) = accepted else {
+            status = SolveStatus::SolverFailed {
+                reason: format!(
+                    "the interior-point line search found no acceptable step (violation {primal:.2e}, μ {mu:.1e})"
+                ),
+            };
+            break;
+        };
+        tracing::debug!(
+            "ipm {:>3}: μ {:.1e} violation {:.2e} dual {:.2e} compl {:.2e} α {:.2e}/{:.2e} δw {:.1e} t_f {:.4}",
+            stats.qps,
+            mu,
+            primal,
+            dual,
+            compl(mu) / sd,
+            alpha,
+            alpha_dual,
+            dw,
+            z[lay.t] * tr.ts
+        );
+        z = zt;
+        sl = st;
+        for (a, d) in y.iter_mut().zip(dy) {
+            *a += alpha * d;
+        }
+        for (a, d) in lam.iter_mut().zip(dl) {
+            *a += alpha_dual * d;
+        }
+        for v in 0..nvar {
+            zl[v] += alpha_dual * dzl[v];
+            zu[v] += alpha_dual * dzu[v];
+            // Keep the bound multipliers within a factor of the central path (IPOPT's κ_Σ).
+            if let Some(l) = bounds[v].lo {
+                let g = z[v] - l;
+                zl[v] = zl[v].clamp(mu / (1e10 * g), 1e10 * mu / g);
+            }
+            if let Some(h) = bounds[v].hi {
+                let g = h - z[v];
+                zu[v] = zu[v].clamp(mu / (1e10 * g), 1e10 * mu / g);
+            }
+        }
+        for i in 0..m_in {
+            lam[i] = lam[i].clamp(mu / (1e10 * sl[i]), 1e10 * mu / sl[i]);
+        }
+        at = tr.ipm_point(&z);
+    }
+    stats.ipm_iterations = kkt.as_ref().map_or(0, |k| k.factorisations);
+    let res = tr.residuals(&z);
+    stats.final_violation = res.theta_inf();
+    stats.time_s = start.elapsed().as_secs_f64();
+    extract(&tr, &z, status, stats)
+}
