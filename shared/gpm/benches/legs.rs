@@ -40,9 +40,10 @@ struct Args {
     /// The mesh's duration as a multiple of the guess's.
     #[arg(long)]
     margin: Option<f64>,
-    /// Each mesh by the interior-point method (the SQP where it fails).
+    /// Each mesh by the SQP alone, with its coarse start (the method before the interior
+    /// point).
     #[arg(long)]
-    ipm: bool,
+    sqp: bool,
     /// Passed by `cargo bench`; ignored.
     #[arg(long, hide = true)]
     bench: bool,
@@ -61,8 +62,8 @@ fn main() {
     let a = Args::parse();
     let mut opts = LegOptions::default();
     opts.sqp.verbose = a.verbose;
-    if a.ipm {
-        opts.interior_point = Some(uavmp_gpm::ipm::IpmSettings::default());
+    if a.sqp {
+        opts.interior_point = None;
     }
     if let Some(t) = a.qp_tol {
         opts.sqp.qp_tol = t;

@@ -6,10 +6,10 @@
 #![allow(clippy::needless_range_loop)]
 
 mod active_set;
-pub mod ipm;
 pub mod eigen;
 pub mod flight_check;
 pub mod flown;
+pub mod ipm;
 pub mod lg;
 pub mod problem;
 pub mod solution;

@@ -142,11 +142,14 @@ impl SolveStatus {
 /// Counters and timings of one solve.
 #[derive(Debug, Clone, Default)]
 pub struct SolveStats {
+    /// QPs of the SQP, or iterations of the interior-point method.
     pub qps: usize,
     pub elastic_qps: usize,
     /// QPs re-solved with 100× Hessian regularisation after a numerical failure.
     pub regularised_retries: usize,
     pub line_search_failures: usize,
+    /// Clarabel's interior-point iterations (SQP), or the interior-point method's KKT
+    /// factorisations.
     pub ipm_iterations: usize,
     pub qp_rebuilds: usize,
     /// QPs solved by the warm-started dual active-set method (accepted because they

@@ -65,9 +65,10 @@ struct Args {
     /// Write every solve as a CSV row here, to compare runs leg by leg.
     #[arg(long)]
     csv: Option<std::path::PathBuf>,
-    /// Each mesh by the interior-point method (the SQP where it fails), no coarse start.
+    /// Each mesh by the SQP alone, with its coarse start (the method before the interior
+    /// point).
     #[arg(long)]
-    ipm: bool,
+    sqp: bool,
     /// Passed by `cargo bench`; ignored.
     #[arg(long, hide = true)]
     bench: bool,
@@ -90,9 +91,8 @@ fn main() {
     if let Some(h) = a.max_interval {
         opts.max_interval_s = h;
     }
-    if a.ipm {
-        opts.interior_point = Some(uavmp_gpm::ipm::IpmSettings::default());
-        opts.coarse_start_interval_s = None;
+    if a.sqp {
+        opts.interior_point = None;
     }
     if let Some(h) = a.coarse {
         opts.coarse_start_interval_s = (h > 0.0).then_some(h);

@@ -3,6 +3,7 @@
 //! article's legs in the order of `uavmp plan`, or CLASS:K, leg K of a class of the random
 //! study, e.g. BAWO:75; GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
 //! totals. `--coarse h` (after LEG GUESS) sets the coarse-start interval (s; 0: no coarse start),
+//! `--sqp` solves by the SQP alone,
 //! `RUST_LOG=uavmp_gpm=trace` also traces the warm-started active-set QPs.
 
 use uavmp_gpm::LegOptions;
@@ -33,6 +34,9 @@ fn main() {
         .unwrap_or(GuessKind::Ci);
     let mut opts = LegOptions::default();
     opts.sqp.verbose = true;
+    if args.iter().any(|a| a == "--sqp") {
+        opts.interior_point = None;
+    }
     if let Some(h) = args
         .iter()
         .position(|a| a == "--coarse")

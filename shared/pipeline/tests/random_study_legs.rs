@@ -2,7 +2,8 @@
 //! first QP at the guess is primal infeasible and the elastic re-solve failed numerically
 //! at the default regularisation (status `infeasible` after 2 QPs). They must converge and
 //! land where the guesses that did converge put them (t_f of BI / CR / SI in that run of
-//! the study, at c81f454, within 0.5 s).
+//! the study, at c81f454, within 0.5 s). The SQP's elastic mode is what they test, so they
+//! are solved by the SQP alone (the interior point, the default, has no elastic QPs).
 
 use uavmp_gpm::LegOptions;
 use uavmp_model::Aircraft;
@@ -23,7 +24,10 @@ fn solve(class: LegClass, k: usize) -> (String, f64, f64) {
         &leg.obstacles,
         &ac,
         None,
-        &LegOptions::default(),
+        &LegOptions {
+            interior_point: None,
+            ..LegOptions::default()
+        },
     )
     .unwrap();
     let out = run.output();

@@ -315,7 +315,16 @@ impl Search<'_> {
                 if !look {
                     continue;
                 }
-                if let Some(Moved { routes: (a, b), .. }) = self.moves_at(s, v) {
+                if let Some(Moved {
+                    routes: (a, b),
+                    predicted,
+                }) = self.moves_at(s, v)
+                {
+                    debug_assert!(
+                        (predicted - s.objective(inst)).abs() <= 1e-9 * (1.0 + predicted.abs()),
+                        "a move predicted F' {predicted}, made {}",
+                        s.objective(inst)
+                    );
                     for x in [a, b] {
                         if x != NONE {
                             active[x] = true;
@@ -333,14 +342,14 @@ mod tests {
     use super::*;
     use crate::heuristic::routes::Route;
     use crate::problem::{Problem, UavCosts};
-    use proptest::prelude::*;
+    use proptest::prelude::{ProptestConfig, TestCaseError, any, prop_assert, proptest};
     use rand::SeedableRng;
 
     /// A random instance: m UAVs, n targets, asymmetric costs in [1, 100), every other UAV
     /// a copy of the first (to exercise the shared prefix sums), λ in [0, 1].
     fn instance(m: usize, n: usize, lambda: f64, seed: u64) -> Problem {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut costs = |rng: &mut ChaCha8Rng| UavCosts {
+        let costs = |rng: &mut ChaCha8Rng| UavCosts {
             entry_to_target: (0..n).map(|_| Some(rng.random_range(1.0..100.0))).collect(),
             target_to_exit: (0..n).map(|_| Some(rng.random_range(1.0..100.0))).collect(),
             entry_to_exit: Some(rng.random_range(1.0..100.0)),

@@ -57,9 +57,12 @@ impl Default for LegOptions {
             min_intervals: 4,
             duration_margin: 1.1,
             obstacle_margin_m: 50.0,
+            // With the interior point the coarse start costs little (median 505 vs 486 ms on
+            // the article's and 30 random legs from CI) and keeps legs such as BAWO:75 of
+            // the random study out of a worse optimum (100.22 s instead of 102.31 s).
             coarse_start_interval_s: Some(COARSE_START_S),
             refine_above_m: Some(REFINE_ABOVE_M),
-            interior_point: None,
+            interior_point: Some(crate::ipm::IpmSettings::default()),
             sqp: SqpSettings {
                 control_penalty: LEG_CONTROL_PENALTY.to_vec(),
                 ..SqpSettings::default()
@@ -72,7 +75,13 @@ impl Default for LegOptions {
 impl LegOptions {
     /// One mesh solved by the chosen method: the interior point when set (the SQP where it
     /// fails: the SQP's statistics then include the interior point's), else the SQP.
-    fn solve_mesh(&self, leg: &AircraftLeg, mesh: &Mesh, guess: &Guess, s: &SqpSettings) -> GpmSolution {
+    fn solve_mesh(
+        &self,
+        leg: &AircraftLeg,
+        mesh: &Mesh,
+        guess: &Guess,
+        s: &SqpSettings,
+    ) -> GpmSolution {
         let Some(o) = &self.interior_point else {
             return solve(leg, mesh, guess, s);
         };
@@ -80,7 +89,10 @@ impl LegOptions {
         if ipm.status.is_converged() {
             return ipm;
         }
-        tracing::debug!("interior point did not converge ({:?}); SQP instead", ipm.status);
+        tracing::debug!(
+            "interior point did not converge ({:?}); SQP instead",
+            ipm.status
+        );
         let mut sqp = solve(leg, mesh, guess, s);
         sqp.stats.absorb(&ipm.stats);
         sqp
@@ -121,7 +133,7 @@ impl LegSolution {
             SolveStatus::Converged => ("not_flyable", Some(self.verification.failures.join("; "))),
             SolveStatus::IterationLimit => (
                 "iteration_limit",
-                Some("the SQP iteration limit was reached before convergence".into()),
+                Some("the iteration limit was reached before convergence".into()),
             ),
             SolveStatus::Infeasible { reason } => ("infeasible", Some(reason.clone())),
             SolveStatus::SolverFailed { reason } => ("solver_failed", Some(reason.clone())),

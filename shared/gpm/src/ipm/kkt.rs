@@ -22,7 +22,17 @@ pub(super) struct Kkt {
 
 impl Kkt {
     pub(super) fn new(n: usize, m_eq: usize, m_in: usize, w: &Triplets, a: &Triplets) -> Kkt {
-        let t = Self::triplets(n, m_eq, m_in, w, a, &vec![0.0; n], &vec![1.0; m_in], 0.0, 0.0);
+        let t = Self::triplets(
+            n,
+            m_eq,
+            m_in,
+            w,
+            a,
+            &vec![0.0; n],
+            &vec![1.0; m_in],
+            0.0,
+            0.0,
+        );
         let pattern = Pattern::new(&t, n + m_eq + m_in);
         let nnz = pattern.values(&t).len();
         Kkt {

@@ -1,7 +1,7 @@
 //! A primal–dual interior-point method on the GPM NLP itself, after the design of IPOPT
 //! (Wächter & Biegler 2006), simplified: a log barrier on the variables' bounds and on
 //! slacks of the inequality rows (path constraints at every node, the polynomials' bounds at
-//! every point between the nodes), Newton steps on the perturbed KKT conditions with the
+//! every point between the nodes unless `SqpSettings::between_margin` < 0), Newton steps on the perturbed KKT conditions with the
 //! exact Lagrangian Hessian, inertia correction by a diagonal shift, fraction-to-boundary
 //! rule, filter line search, Fiacco–McCormick barrier updates. One sparse LDLᵀ
 //! factorisation per iteration (`kkt`), on a pattern fixed for the whole solve so that the
@@ -77,12 +77,14 @@ struct Point {
 }
 
 impl<P: OcpProblem> Transcription<'_, P> {
-    fn ipm_point(&self, z: &[f64]) -> Point {
+    /// The NLP at z; `between`: with the rows between the nodes.
+    fn ipm_point(&self, z: &[f64], between: bool) -> Point {
         let lins = self.linearize(z);
         let res = self.residuals(z);
-        // Every path row and every point between the nodes: the row set (hence the KKT
-        // pattern) stays the same for the whole solve.
-        let rows = self.constraint_rows(z, &lins, &res, f64::INFINITY, None, true);
+        // Every path row and every point between the nodes (or none): the row set, hence
+        // the KKT pattern, stays the same for the whole solve.
+        let margin = if between { f64::INFINITY } else { -1.0 };
+        let rows = self.constraint_rows(z, &lins, &res, margin, None, true);
         Point {
             grad: self.objective_gradient(z),
             f: self.objective(z),
@@ -145,7 +147,9 @@ pub fn solve_ipm<P: OcpProblem>(
     let lay = &tr.lay;
     let nvar = lay.nvar;
     let np = tr.n_path;
-    let tf_guess = tr.p.tf_bound().clamp(guess.t[guess.t.len() - 1] - guess.t[0]);
+    let tf_guess =
+        tr.p.tf_bound()
+            .clamp(guess.t[guess.t.len() - 1] - guess.t[0]);
     let mut z = tr.initial_point(guess, tf_guess);
     let bounds: Vec<VarBound> = tr
         .bounds
@@ -178,7 +182,8 @@ pub fn solve_ipm<P: OcpProblem>(
         n_variables: nvar,
         ..Default::default()
     };
-    let mut at = tr.ipm_point(&z);
+    let between = s.between_margin >= 0.0;
+    let mut at = tr.ipm_point(&z, between);
     let m_eq = at.rows.m_eq;
     let m_in = at.rows.b.len() - m_eq;
     stats.n_rows = m_eq + m_in;
@@ -188,8 +193,14 @@ pub fn solve_ipm<P: OcpProblem>(
         .collect();
     let mut y = vec![0.0; m_eq];
     let mut lam = vec![1.0; m_in];
-    let mut zl: Vec<f64> = bounds.iter().map(|b| if b.lo.is_some() { 1.0 } else { 0.0 }).collect();
-    let mut zu: Vec<f64> = bounds.iter().map(|b| if b.hi.is_some() { 1.0 } else { 0.0 }).collect();
+    let mut zl: Vec<f64> = bounds
+        .iter()
+        .map(|b| if b.lo.is_some() { 1.0 } else { 0.0 })
+        .collect();
+    let mut zu: Vec<f64> = bounds
+        .iter()
+        .map(|b| if b.hi.is_some() { 1.0 } else { 0.0 })
+        .collect();
     let mut mu = o.mu_init;
     let mu_min = o.tol / 10.0;
     let mut filter: Vec<(f64, f64)> = Vec::new();
@@ -240,7 +251,13 @@ pub fn solve_ipm<P: OcpProblem>(
         );
         let n_mult = (m_eq + m_in + 2 * nvar) as f64;
         let s_max = 100.0;
-        let mult_sum: f64 = y.iter().chain(&lam).chain(&zl).chain(&zu).map(|x| x.abs()).sum();
+        let mult_sum: f64 = y
+            .iter()
+            .chain(&lam)
+            .chain(&zl)
+            .chain(&zu)
+            .map(|x| x.abs())
+            .sum();
         let sd = (mult_sum / n_mult).max(s_max) / s_max;
         let compl = |mu: f64| -> f64 {
             let mut e = sl
@@ -285,8 +302,7 @@ pub fn solve_ipm<P: OcpProblem>(
         let mut rhs = vec![0.0; nvar + m_eq + m_in];
         for v in 0..nvar {
             let b = bounds[v];
-            rhs[v] = -(at.grad[v] + a_eq_t_y[v])
-                + b.lo.map_or(0.0, |l| mu / (z[v] - l))
+            rhs[v] = -(at.grad[v] + a_eq_t_y[v]) + b.lo.map_or(0.0, |l| mu / (z[v] - l))
                 - b.hi.map_or(0.0, |h| mu / (h - z[v]));
         }
         rhs[nvar..nvar + m_eq].copy_from_slice(&rows.b[..m_eq]);
@@ -313,16 +329,16 @@ pub fn solve_ipm<P: OcpProblem>(
             .collect();
         let dzl: Vec<f64> = (0..nvar)
             .map(|v| {
-                bounds[v]
-                    .lo
-                    .map_or(0.0, |l| mu / (z[v] - l) - zl[v] - zl[v] / (z[v] - l) * dz[v])
+                bounds[v].lo.map_or(0.0, |l| {
+                    mu / (z[v] - l) - zl[v] - zl[v] / (z[v] - l) * dz[v]
+                })
             })
             .collect();
         let dzu: Vec<f64> = (0..nvar)
             .map(|v| {
-                bounds[v]
-                    .hi
-                    .map_or(0.0, |h| mu / (h - z[v]) - zu[v] + zu[v] / (h - z[v]) * dz[v])
+                bounds[v].hi.map_or(0.0, |h| {
+                    mu / (h - z[v]) - zu[v] + zu[v] / (h - z[v]) * dz[v]
+                })
             })
             .collect();
         // Fraction to the boundary.
@@ -336,8 +352,12 @@ pub fn solve_ipm<P: OcpProblem>(
                 }
             })
         };
-        let lo_gap: Vec<f64> = (0..nvar).map(|v| bounds[v].lo.map_or(0.0, |l| z[v] - l)).collect();
-        let hi_gap: Vec<f64> = (0..nvar).map(|v| bounds[v].hi.map_or(0.0, |h| h - z[v])).collect();
+        let lo_gap: Vec<f64> = (0..nvar)
+            .map(|v| bounds[v].lo.map_or(0.0, |l| z[v] - l))
+            .collect();
+        let hi_gap: Vec<f64> = (0..nvar)
+            .map(|v| bounds[v].hi.map_or(0.0, |h| h - z[v]))
+            .collect();
         let neg_dz: Vec<f64> = dz.iter().map(|d| -d).collect();
         let alpha_max = step_max(&sl, &ds)
             .min(step_max(&lo_gap, dz))
@@ -368,12 +388,9 @@ pub fn solve_ipm<P: OcpProblem>(
             let tht = theta(&ct, &rt, &st);
             let phit = barrier(tr.objective(&zt), &zt, &st, mu);
             let finite = tht.is_finite() && phit.is_finite();
-            let in_filter = filter
-                .iter()
-                .any(|&(tf, pf)| tht >= tf && phit >= pf);
-            let switching = th <= theta_min
-                && dphi < 0.0
-                && alpha * (-dphi).powf(2.3) > th.powf(1.1);
+            let in_filter = filter.iter().any(|&(tf, pf)| tht >= tf && phit >= pf);
+            let switching =
+                th <= theta_min && dphi < 0.0 && alpha * (-dphi).powf(2.3) > th.powf(1.1);
             let ok = finite
                 && tht <= theta_max
                 && !in_filter
@@ -436,7 +453,7 @@ pub fn solve_ipm<P: OcpProblem>(
         for i in 0..m_in {
             lam[i] = lam[i].clamp(mu / (1e10 * sl[i]), 1e10 * mu / sl[i]);
         }
-        at = tr.ipm_point(&z);
+        at = tr.ipm_point(&z, between);
     }
     stats.ipm_iterations = kkt.as_ref().map_or(0, |k| k.factorisations);
     let res = tr.residuals(&z);
