@@ -27,8 +27,8 @@ use uavmp_gpm::aircraft_leg::{
 use uavmp_gpm::flight_check::verify_flight;
 use uavmp_gpm::flown::ControlHistory;
 use uavmp_gpm::{
-    AircraftLeg, IntegrationSettings, LegOptions, LegSpec, OcpProblem, article_legs,
-    solve_leg_si, straight_line_guess,
+    AircraftLeg, IntegrationSettings, LegOptions, LegSpec, OcpProblem, article_legs, solve_leg_si,
+    straight_line_guess,
 };
 use uavmp_model::{Aircraft, Obstacle, StateRad};
 use uavmp_paths::classes::{LegClass, random_legs};
@@ -69,7 +69,9 @@ fn parse_args() -> Result<Args, String> {
         let mut val = || it.next().ok_or(format!("{k} needs a value"));
         match k.as_str() {
             "--legs" => a.legs = val()?,
-            "--random-per-class" => a.per_class = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
+            "--random-per-class" => {
+                a.per_class = val()?.parse().map_err(|e| format!("{k}: {e}"))?
+            }
             "--seed" => a.seed = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--n" => a.n = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--rk4-steps" => a.rk4_steps = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
@@ -103,7 +105,12 @@ fn target_dir() -> PathBuf {
     exe.ancestors()
         .find(|p| p.join("CACHEDIR.TAG").exists())
         .map(Path::to_path_buf)
-        .unwrap_or_else(|| exe.ancestors().nth(3).expect("target/…/deps/exe").to_path_buf())
+        .unwrap_or_else(|| {
+            exe.ancestors()
+                .nth(3)
+                .expect("target/…/deps/exe")
+                .to_path_buf()
+        })
 }
 
 fn skip(reason: &str) -> ! {
@@ -163,7 +170,10 @@ fn ensure_venv(target: &Path) -> Result<PathBuf, String> {
             ));
         }
     }
-    eprintln!("peer: pip install casadi=={CASADI_VERSION} into {}", venv.display());
+    eprintln!(
+        "peer: pip install casadi=={CASADI_VERSION} into {}",
+        venv.display()
+    );
     let out = Command::new(&py)
         .args([
             "-m",
@@ -375,7 +385,9 @@ fn run_python(
             other => {
                 eprintln!("peer: casadi_legs.py ended with {other:?}; leg {next} lost");
                 if next < n_legs {
-                    rows[next] = Some(json!({ "index": next, "error": format!("python process ended: {other:?}") }));
+                    rows[next] = Some(
+                        json!({ "index": next, "error": format!("python process ended: {other:?}") }),
+                    );
                     next += 1;
                 }
             }
@@ -389,6 +401,7 @@ fn run_python(
 struct Theirs {
     ms: Option<f64>,
     iterations: i64,
+    hessians: i64,
     success: bool,
     status: String,
     t_f: Option<f64>,
@@ -402,6 +415,7 @@ fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs
     let mut t = Theirs {
         ms: None,
         iterations: 0,
+        hessians: 0,
         success: false,
         status: "missing".into(),
         t_f: None,
@@ -428,7 +442,13 @@ fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs
             any_ms = true;
         }
         t.iterations += r["iterations"].as_i64().unwrap_or(0);
-        let key = |r: &Value| (!r["success"].as_bool().unwrap_or(false), r["t_f"].as_f64().unwrap_or(f64::INFINITY));
+        t.hessians += r["hessians"].as_i64().unwrap_or(0);
+        let key = |r: &Value| {
+            (
+                !r["success"].as_bool().unwrap_or(false),
+                r["t_f"].as_f64().unwrap_or(f64::INFINITY),
+            )
+        };
         if best.is_none_or(|(_, b)| key(r) < key(b)) {
             best = Some((gi, r));
         }
@@ -448,11 +468,17 @@ fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs
         let n = u.len();
         let mut us: Vec<Vec<f64>> = u
             .iter()
-            .map(|c| c.as_array().map(|c| c.iter().filter_map(Value::as_f64).collect()).unwrap_or_default())
+            .map(|c| {
+                c.as_array()
+                    .map(|c| c.iter().filter_map(Value::as_f64).collect())
+                    .unwrap_or_default()
+            })
             .collect();
         if n > 0 && tf.is_finite() && tf > 0.0 && us.iter().all(|c| c.len() == 3) {
             us.push(us[n - 1].clone());
-            let t_s: Vec<f64> = (0..=n).map(|k| if k == n { tf } else { tf * k as f64 / n as f64 }).collect();
+            let t_s: Vec<f64> = (0..=n)
+                .map(|k| if k == n { tf } else { tf * k as f64 / n as f64 })
+                .collect();
             let mut x0 = state_vector(&s.start).to_vec();
             x0[uavmp_gpm::aircraft_leg::ALPHA] = a0;
             let v = verify_flight(
@@ -470,13 +496,95 @@ fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs
     t
 }
 
+#[derive(Clone)]
+struct Ours {
+    ms: f64,
+    t_f: f64,
+    /// Converged and flyable (`LegSolution::is_converged`).
+    converged: bool,
+    status: String,
+    reason: Option<String>,
+    qps: usize,
+}
+
+struct Record {
+    article: bool,
+    ours: Ours,
+    theirs: Vec<Theirs>,
+    ratio: Option<f64>,
+    diff: Option<f64>,
+}
+
+/// Medians and ranges of one group of legs: each solver's times over the legs it solved,
+/// the ratio and the t_f difference over the legs both ours and FATROP-cg solved.
+fn summarize(name: &str, rs: &[&Record]) {
+    println!(
+        "
+{name} ({}):",
+        rs.len()
+    );
+    let names = ["FATROP-cg", "IPOPT-cg", "IPOPT"];
+    let line = |label: &str, mut v: Vec<f64>, solved: usize, extra: String| {
+        let r = range(&v);
+        println!(
+            "  {label:<10} solved {solved:>2}/{}{extra}; median {} ms, range {}",
+            rs.len(),
+            opt(median(&mut v), 0),
+            r.map_or("-".into(), |(a, b)| format!("{a:.0}–{b:.0} ms")),
+        );
+    };
+    let conv: Vec<f64> = rs
+        .iter()
+        .filter(|r| r.ours.converged)
+        .map(|r| r.ours.ms)
+        .collect();
+    let n = conv.len();
+    line("ours", conv, n, " converged & flyable".into());
+    for (k, label) in names.iter().enumerate() {
+        let solved: Vec<&Theirs> = rs
+            .iter()
+            .map(|r| &r.theirs[k])
+            .filter(|t| t.success)
+            .collect();
+        let fly = solved.iter().filter(|t| t.flyable == Some(true)).count();
+        let nodes = solved.iter().filter(|t| t.nodes_ok).count();
+        line(
+            label,
+            solved.iter().filter_map(|t| t.ms).collect(),
+            solved.len(),
+            format!(" ({nodes} within bounds at the nodes, {fly} flyable by our check)"),
+        );
+    }
+    let mut ratios: Vec<f64> = rs.iter().filter_map(|r| r.ratio).collect();
+    let rr = range(&ratios);
+    println!(
+        "  ratio ours/FATROP-cg over {} legs: median {}, range {}",
+        ratios.len(),
+        opt(median(&mut ratios), 2),
+        rr.map_or("-".into(), |(a, b)| format!("{a:.2}–{b:.2}"))
+    );
+    let diffs: Vec<f64> = rs.iter().filter_map(|r| r.diff).collect();
+    let agree = diffs.iter().filter(|d| d.abs() <= 100.0 * TF_AGREE).count();
+    let dr = range(&diffs);
+    println!(
+        "  t_f (ours − FATROP-cg)/FATROP-cg within ±{:.2} %: {agree} of {} legs; range {}",
+        100.0 * TF_AGREE,
+        diffs.len(),
+        dr.map_or("-".into(), |(a, b)| format!("{a:+.3} … {b:+.3} %"))
+    );
+}
+
 fn median(v: &mut [f64]) -> Option<f64> {
     if v.is_empty() {
         return None;
     }
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
 }
 
 fn range(v: &[f64]) -> Option<(f64, f64)> {
@@ -489,12 +597,25 @@ fn opt(v: Option<f64>, prec: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.prec$}"))
 }
 
+/// A short status: `ok/flyable` (solved, and flyable by our check), `ok/not_flyable`, or
+/// why it was not solved.
 fn their_label(t: &Theirs) -> String {
-    let solved = if t.success { "ok" } else { t.status.as_str() };
+    if !t.success {
+        let s = &t.status;
+        return if s.contains("Infeasible") {
+            "infeasible".into()
+        } else if s.contains("Iterations") {
+            "iteration_limit".into()
+        } else if let Some(f) = s.strip_prefix("flag_") {
+            format!("failed (flag {})", f.split('_').next().unwrap_or("?"))
+        } else {
+            s.chars().take(17).collect()
+        };
+    }
     match t.flyable {
-        Some(true) => format!("{solved}/flyable"),
-        Some(false) => format!("{solved}/not_flyable"),
-        None => solved.to_string(),
+        Some(true) => "ok/flyable".into(),
+        Some(false) => "ok/not_flyable".into(),
+        None => "ok".into(),
     }
 }
 
@@ -533,11 +654,27 @@ fn main() {
     let mut ours = Vec::new();
     for l in &legs {
         let t0 = Instant::now();
-        let s = solve_leg_si(&l.spec.aircraft, &l.spec.start, &l.spec.end, &l.spec.obstacles, &opts);
+        let s = solve_leg_si(
+            &l.spec.aircraft,
+            &l.spec.start,
+            &l.spec.end,
+            &l.spec.obstacles,
+            &opts,
+        );
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         let (status, reason) = s.status();
-        eprintln!("peer: ours {:<22} {:>7.0} ms  t_f {:.3}  {status}", l.name, ms, s.gpm.t_f);
-        ours.push((ms, s.gpm.t_f, s.is_converged(), status.to_string(), reason, s.gpm.stats.qps));
+        eprintln!(
+            "peer: ours {:<22} {:>7.0} ms  t_f {:.3}  {status}",
+            l.name, ms, s.gpm.t_f
+        );
+        ours.push(Ours {
+            ms,
+            t_f: s.gpm.t_f,
+            converged: s.is_converged(),
+            status: status.to_string(),
+            reason,
+            qps: s.gpm.stats.qps,
+        });
     }
     let ours_s = run_t0.elapsed().as_secs_f64();
 
@@ -545,7 +682,9 @@ fn main() {
     let (rows, py_s) = run_python(&py, &legs_file, &results_file, &build, legs.len());
 
     // One-off costs of the CasADi side: building each solver (code generation + cc).
-    println!("\nCasADi {CASADI_VERSION} one-off setup (per aircraft × number of domes; not in the solve times):");
+    println!(
+        "\nCasADi {CASADI_VERSION} one-off setup (per aircraft × number of domes; not in the solve times):"
+    );
     for r in rows.iter().flatten() {
         if let Some(setup) = r["setup"].as_object() {
             for v in setup.values() {
@@ -555,7 +694,11 @@ fn main() {
                     if s.is_null() {
                         format!("{k} unavailable")
                     } else if s["cached"].as_bool() == Some(true) {
-                        format!("{k} {:.1} s (codegen {:.1} s, compiled library reused)", s["setup_s"].as_f64().unwrap_or(f64::NAN), s["generate_s"].as_f64().unwrap_or(f64::NAN))
+                        format!(
+                            "{k} {:.1} s (codegen {:.1} s, compiled library reused)",
+                            s["setup_s"].as_f64().unwrap_or(f64::NAN),
+                            s["generate_s"].as_f64().unwrap_or(f64::NAN)
+                        )
                     } else if s["compile_s"].is_number() {
                         format!(
                             "{k} {:.1} s (codegen {:.1} s, cc -O3 {:.1} s, {:.1} MB of C)",
@@ -568,58 +711,79 @@ fn main() {
                         format!("{k} {:.2} s", s["setup_s"].as_f64().unwrap_or(f64::NAN))
                     }
                 };
-                println!("  {d} dome(s): {}; {}; {}", part("fatrop_cg"), part("ipopt_cg"), part("ipopt"));
+                println!(
+                    "  {d} dome(s): {}; {}; {}",
+                    part("fatrop_cg"),
+                    part("ipopt_cg"),
+                    part("ipopt")
+                );
             }
         }
     }
 
     println!(
-        "\n{:<16} {:>8} {:>9} {:>9} {:>9} {:>6} {:>9} {:>9} {:>8}  {:<19} {:<18} {:<18} {:<18}",
-        "leg", "ours ms", "FATcg ms", "IPcg ms", "IP ms", "ratio", "our t_f", "FAT t_f", "dt_f %", "ours", "FATROP-cg", "IPOPT-cg", "IPOPT"
+        "\n{:<16} {:>8} {:>9} {:>9} {:>9} {:>6} {:>9} {:>9} {:>8}  {:<17} {:<17} {:<17} {:<17}",
+        "leg",
+        "ours ms",
+        "FATcg ms",
+        "IPcg ms",
+        "IP ms",
+        "ratio",
+        "our t_f",
+        "FAT t_f",
+        "dt_f %",
+        "ours",
+        "FATROP-cg",
+        "IPOPT-cg",
+        "IPOPT"
     );
     let mut csv = String::from(
-        "leg,class,starts,ours_ms,ours_qps,ours_t_f,ours_status,ours_converged_flyable,\
-         fatrop_cg_ms,fatrop_cg_iter,fatrop_cg_success,fatrop_cg_status,fatrop_cg_t_f,fatrop_cg_nodes_ok,fatrop_cg_flyable,fatrop_cg_end_error_m,\
-         ipopt_cg_ms,ipopt_cg_iter,ipopt_cg_success,ipopt_cg_status,ipopt_cg_t_f,ipopt_cg_nodes_ok,ipopt_cg_flyable,ipopt_cg_end_error_m,\
-         ipopt_ms,ipopt_iter,ipopt_success,ipopt_status,ipopt_t_f,ipopt_nodes_ok,ipopt_flyable,ipopt_end_error_m,\
-         ratio_ours_fatrop_cg,t_f_rel_diff_pct\n",
+        "leg,class,starts,ours_ms,ours_qps,ours_t_f,ours_status,ours_converged_flyable",
     );
-    let mut times: [Vec<f64>; 4] = Default::default();
-    let mut ratios = Vec::new();
-    let mut diffs = Vec::new();
-    let mut agree = 0;
+    for s in SOLVERS {
+        for c in [
+            "ms",
+            "iter",
+            "hessians",
+            "success",
+            "status",
+            "t_f",
+            "nodes_ok",
+            "flyable",
+            "end_error_m",
+        ] {
+            csv += &format!(",{s}_{c}");
+        }
+    }
+    csv += ",ratio_ours_fatrop_cg,t_f_rel_diff_pct\n";
+    let mut records = Vec::new();
     let mut notes = Vec::new();
     for (i, l) in legs.iter().enumerate() {
-        let (oms, otf, oconv, ostatus, oreason, oqps) = &ours[i];
-        let th: Vec<Theirs> = SOLVERS.iter().map(|s| theirs(l, rows[i].as_ref(), s, margin)).collect();
+        let o = &ours[i];
+        let th: Vec<Theirs> = SOLVERS
+            .iter()
+            .map(|s| theirs(l, rows[i].as_ref(), s, margin))
+            .collect();
         let f = &th[0];
-        times[0].push(*oms);
-        for (k, t) in th.iter().enumerate() {
-            if let (Some(ms), true) = (t.ms, t.success) {
-                times[k + 1].push(ms);
-            }
-        }
-        let ratio = f.ms.filter(|_| f.success).map(|m| oms / m);
-        if let Some(r) = ratio {
-            ratios.push(r);
-        }
-        let diff = f.t_f.filter(|_| f.success && *oconv).map(|t| 100.0 * (otf - t) / t);
-        if let Some(d) = diff {
-            diffs.push(d);
-            if d.abs() <= 100.0 * TF_AGREE {
-                agree += 1;
-            }
-        }
-        let ours_label = if *oconv { "converged/flyable".to_string() } else { ostatus.clone() };
+        let ratio = f.ms.filter(|_| f.success && o.converged).map(|m| o.ms / m);
+        let diff = f
+            .t_f
+            .filter(|_| f.success && o.converged)
+            .map(|t| 100.0 * (o.t_f - t) / t);
+        let ours_label = if o.converged {
+            "converged/flyable".to_string()
+        } else {
+            o.status.clone()
+        };
         println!(
-            "{:<16} {:>8.0} {:>9} {:>9} {:>9} {:>6} {:>9.3} {:>9} {:>8}  {:<19} {:<18} {:<18} {:<18}",
+            "{:<16} {:>8.0} {:>9} {:>9} {:>9} {:>6} {:>9.3} {:>9} {:>8}  {:<17} {:<17} {:<17} {:<17}",
             l.name,
-            oms,
+            o.ms,
             opt(th[0].ms, 0),
             opt(th[1].ms, 0),
             opt(th[2].ms, 0),
             opt(ratio, 1),
-            otf,
+            o.t_f,
             opt(f.t_f, 3),
             opt(diff, 3),
             ours_label,
@@ -627,26 +791,38 @@ fn main() {
             their_label(&th[1]),
             their_label(&th[2]),
         );
-        if let Some(r) = oreason {
+        if let Some(r) = &o.reason {
             notes.push(format!("{} ours: {r}", l.name));
         }
         for (k, t) in th.iter().enumerate() {
-            if !t.failures.is_empty() {
-                notes.push(format!("{} {}: {}", l.name, SOLVERS[k], t.failures.join("; ")));
-            }
             if !t.success {
                 notes.push(format!("{} {}: {}", l.name, SOLVERS[k], t.status));
+            } else if !t.failures.is_empty() {
+                notes.push(format!(
+                    "{} {} (solved, not flyable): {}",
+                    l.name,
+                    SOLVERS[k],
+                    t.failures.join("; ")
+                ));
             }
         }
-        let mut line = format!(
+        csv += &format!(
             "{},{},{},{:.1},{},{:.6},{},{}",
-            l.name, l.class, l.starts.len(), oms, oqps, otf, ostatus, oconv
+            l.name,
+            l.class,
+            l.starts.len(),
+            o.ms,
+            o.qps,
+            o.t_f,
+            o.status,
+            o.converged
         );
         for t in &th {
-            line += &format!(
-                ",{},{},{},{},{},{},{},{}",
+            csv += &format!(
+                ",{},{},{},{},{},{},{},{},{}",
                 opt(t.ms, 1),
                 t.iterations,
+                t.hessians,
                 t.success,
                 t.status.replace(',', ";"),
                 opt(t.t_f, 6),
@@ -655,48 +831,31 @@ fn main() {
                 opt(t.end_error_m, 3)
             );
         }
-        line += &format!(",{},{}\n", opt(ratio, 3), opt(diff, 4));
-        csv += &line;
+        csv += &format!(",{},{}\n", opt(ratio, 3), opt(diff, 4));
+        records.push(Record {
+            article: l.class == "paper",
+            ours: o.clone(),
+            theirs: th,
+            ratio,
+            diff,
+        });
     }
-    let names = ["ours", "FATROP-cg", "IPOPT-cg", "IPOPT"];
-    println!("\nmedian solve time per leg (converged solves; both starts summed where tried):");
-    for (k, v) in times.iter_mut().enumerate() {
-        let r = range(v);
-        let n = v.len();
-        println!(
-            "  {:<10} {:>7} ms  (range {}, {} legs)",
-            names[k],
-            opt(median(v), 0),
-            r.map_or("-".into(), |(a, b)| format!("{a:.0}–{b:.0} ms")),
-            n
-        );
-    }
-    let rr = range(&ratios);
-    println!(
-        "ratio ours / FATROP-cg: median {}, range {}",
-        opt(median(&mut ratios.clone()), 2),
-        rr.map_or("-".into(), |(a, b)| format!("{a:.2}–{b:.2}"))
-    );
-    let dr = range(&diffs);
-    println!(
-        "t_f within ±{:.2} % of FATROP-cg's: {agree} of {} legs where both converged ({} legs in all); t_f difference range {}",
-        100.0 * TF_AGREE,
-        diffs.len(),
-        legs.len(),
-        dr.map_or("-".into(), |(a, b)| format!("{a:+.3} … {b:+.3} %"))
-    );
-    let conv = ours.iter().filter(|o| o.2).count();
-    println!("ours converged and flyable: {conv} of {}", legs.len());
-    for (k, s) in SOLVERS.iter().enumerate() {
-        let th: Vec<Theirs> = legs.iter().enumerate().map(|(i, l)| theirs(l, rows[i].as_ref(), s, margin)).collect();
-        println!(
-            "{:<10} success {} of {}, nodes within bounds {}, flyable by our check {}",
-            names[k + 1],
-            th.iter().filter(|t| t.success).count(),
-            legs.len(),
-            th.iter().filter(|t| t.success && t.nodes_ok).count(),
-            th.iter().filter(|t| t.success && t.flyable == Some(true)).count()
-        );
+    let groups: Vec<(&str, Vec<&Record>)> = [
+        (
+            "article legs",
+            records.iter().filter(|r| r.article).collect::<Vec<_>>(),
+        ),
+        (
+            "random legs",
+            records.iter().filter(|r| !r.article).collect(),
+        ),
+        ("all legs", records.iter().collect()),
+    ]
+    .into_iter()
+    .filter(|(_, v)| !v.is_empty())
+    .collect();
+    for (name, rs) in &groups {
+        summarize(name, rs);
     }
     if !notes.is_empty() {
         println!("\nnotes:");

@@ -146,7 +146,7 @@ class Transcription:
         return k * (NX + 1 + NU) + NX + 1
 
     def bounds(self, leg, guess):
-        """lbx/ubx: state bounds at every node, t_f bound at node 0, controls within their
+        """lbx/ubx: state and t_f bounds at every node, controls within their
         bounds, the seven fixed boundary values at nodes 0 and N (alpha free)."""
         inf = math.inf
         sb, cb, tb = leg["state_bounds"], leg["control_bounds"], leg["tf_bound"]
@@ -162,8 +162,10 @@ class Transcription:
                 for j in range(NU):
                     lbx[iv + j] = cb[j][0] / U_SCALE[j]
                     ubx[iv + j] = cb[j][1] / U_SCALE[j]
-        lbx[self.z_index(0) + NX] = tb[0] / T_SCALE
-        ubx[self.z_index(0) + NX] = tb[1] / T_SCALE
+            # t_f is a state of every stage (FATROP's stage structure); bounded at every
+            # node, so that no stage runs backwards while the gaps are still open.
+            lbx[i + NX] = tb[0] / T_SCALE
+            ubx[i + NX] = tb[1] / T_SCALE
         for k, s in ((0, guess["start"]), (self.n, guess["end"])):
             i = self.z_index(k)
             for j in range(NX):
@@ -347,11 +349,21 @@ def solve_one(sv, kind, leg, guess):
     worst, clearance = check_nodes(t, leg, guess, w)
     controls = [[w[t.v_index(k) + j] * U_SCALE[j] for j in range(NU)] for k in range(t.n)]
     nodes_ok = worst <= 1e-6 and clearance >= -1e-3 and defect <= 1e-6
+    success = bool(st.get("success", False))
+    status = str(st.get("return_status", "?"))
+    if kind.startswith("fatrop"):
+        # FATROP's return_status is a number; its flag and CasADi's unified status say more.
+        flag = st.get("fatrop", {}).get("return_flag", "?")
+        status = "Solve_Succeeded" if success else \
+            f"flag_{flag}_{st.get('unified_return_status', '?')}"
     return {
-        "status": str(st.get("return_status", "?")),
-        "success": bool(st.get("success", False)),
+        "status": status,
+        "success": success,
         "ms": ms,
+        # FATROP's iter_count leaves out its restoration phase's iterations; the Hessian
+        # evaluations count both solvers' iterations alike.
         "iterations": int(st.get("iter_count", -1)),
+        "hessians": int(st.get("n_call_nlp_hess_l", -1)),
         "t_f": tf,
         "alpha0": w[t.z_index(0) + 6] * X_SCALE[6],
         "controls": controls,
@@ -362,12 +374,24 @@ def solve_one(sv, kind, leg, guess):
     }
 
 
+def finite(v):
+    """JSON has no NaN or infinity: those become null."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: finite(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [finite(x) for x in v]
+    return v
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--legs", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--build", required=True)
     ap.add_argument("--start", type=int, default=0, help="first leg index to solve")
+    ap.add_argument("--stop", type=int, default=None, help="solve legs before this index only")
     a = ap.parse_args()
     with open(a.legs) as f:
         data = json.load(f)
@@ -378,7 +402,7 @@ def main():
     cache = {}
     out = open(a.out, "a")
     for li, leg in enumerate(data["legs"]):
-        if li < a.start:
+        if li < a.start or (a.stop is not None and li >= a.stop):
             continue
         row = {"index": li, "name": leg["name"], "guesses": [], "setup": {}}
         try:
@@ -403,7 +427,7 @@ def main():
         except Exception as e:
             row["error"] = f"{type(e).__name__}: {e}"
             log(f"{leg['name']}: {row['error']}\n{traceback.format_exc()}")
-        out.write(json.dumps(row) + "\n")
+        out.write(json.dumps(finite(row), allow_nan=False) + "\n")
         out.flush()
     out.close()
 
