@@ -119,14 +119,14 @@ fn skip(reason: &str) -> ! {
 }
 
 /// The venv's python with CasADi `CASADI_VERSION` whose FATROP and IPOPT plugins solve a
-/// tiny NLP; made on first use.
-fn ensure_venv(target: &Path) -> Result<PathBuf, String> {
+/// tiny NLP; made on first use. `scratch`: the probe's working directory (FATROP's CasADi
+/// interface writes a file there).
+fn ensure_venv(target: &Path, scratch: &Path) -> Result<PathBuf, String> {
     let venv = target.join("tmp").join("peer-venv");
     let py = venv.join("bin").join("python");
     let probe = format!(
-        "import casadi as ca, os, tempfile\n\
+        "import casadi as ca\n\
          assert ca.__version__ == '{CASADI_VERSION}', ca.__version__\n\
-         os.chdir(tempfile.mkdtemp())\n\
          x = ca.SX.sym('x', 2)\n\
          nlp = {{'x': x, 'f': (x[0] - 1)**2 + x[1]**2, 'g': x[0] + x[1]}}\n\
          for s in ('fatrop', 'ipopt'):\n\
@@ -137,6 +137,7 @@ fn ensure_venv(target: &Path) -> Result<PathBuf, String> {
     let ok = |py: &Path| {
         Command::new(py)
             .args(["-c", &probe])
+            .current_dir(scratch)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
@@ -628,13 +629,15 @@ fn main() {
         }
     };
     let target = target_dir();
-    let py = match ensure_venv(&target) {
+    let work = target.join("tmp").join("peer");
+    let build = work.join("build");
+    if let Err(e) = std::fs::create_dir_all(&build) {
+        skip(&format!("cannot create {}: {e}", build.display()));
+    }
+    let py = match ensure_venv(&target, &build) {
         Ok(p) => p,
         Err(e) => skip(&e),
     };
-    let work = target.join("tmp").join("peer");
-    let build = work.join("build");
-    std::fs::create_dir_all(&build).expect("target/tmp/peer/build");
     let out_csv = a.out.clone().unwrap_or_else(|| work.join("peer.csv"));
     let run_t0 = Instant::now();
     let opts = LegOptions::default();
@@ -854,7 +857,13 @@ fn main() {
     .into_iter()
     .filter(|(_, v)| !v.is_empty())
     .collect();
-    for (name, rs) in &groups {
+    // "all legs" only when it is more than one of the others.
+    let groups = if groups.len() == 2 {
+        &groups[..1]
+    } else {
+        &groups[..]
+    };
+    for (name, rs) in groups {
         summarize(name, rs);
     }
     if !notes.is_empty() {
