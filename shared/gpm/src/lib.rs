@@ -1,6 +1,7 @@
 //! Stage 3 (docs/specification.md "Stage 3: GPM"): a generic Gauss pseudospectral transcription of
-//! free-final-time optimal control problems on a multi-interval mesh, solved by SQP over
-//! Clarabel QPs, plus the aircraft leg problem, its initial guesses and its verification.
+//! free-final-time optimal control problems on a multi-interval mesh, solved by an
+//! interior-point method on the NLP (`ipm`) or SQP over Clarabel QPs (`sqp`, its fallback),
+//! plus the aircraft leg problem, its initial guesses and its verification.
 
 // Index loops mirror the formulas (D_kl X_l,i, Σ_k w_k f_k) and read better than iterator zips.
 #![allow(clippy::needless_range_loop)]
