@@ -1,9 +1,26 @@
-//! Known-answer problems through the generic GPM solver: brachistochrone, Zermelo with a
-//! constant current, Bryson–Denham (Lagrange cost via a quadrature state) and a unit-speed
-//! vehicle's minimum-time turn (bang–singular–bang control).
+//! Known-answer problems through both generic GPM solvers, the SQP and the interior-point
+//! method: brachistochrone, Zermelo with a constant current, Bryson–Denham (Lagrange cost
+//! via a quadrature state) and a unit-speed vehicle's minimum-time turn
+//! (bang–singular–bang control).
 
 use std::f64::consts::PI;
-use uavmp_gpm::{Bound, Guess, Mesh, OcpProblem, Scalar, SqpSettings, integrate, solve};
+use uavmp_gpm::ipm::{IpmSettings, solve_ipm};
+use uavmp_gpm::{
+    Bound, GpmSolution, Guess, Mesh, OcpProblem, Scalar, SqpSettings, integrate, solve,
+};
+
+/// The problem solved by each method: ("sqp" | "ipm", solution).
+fn both<P: OcpProblem>(
+    p: &P,
+    mesh: &Mesh,
+    g: &Guess,
+    s: &SqpSettings,
+) -> [(&'static str, GpmSolution); 2] {
+    [
+        ("sqp", solve(p, mesh, g, s)),
+        ("ipm", solve_ipm(p, mesh, g, s, &IpmSettings::default())),
+    ]
+}
 
 const G: f64 = 9.80665;
 
@@ -171,7 +188,7 @@ fn brachistochrone_time() {
         // Speed from energy conservation along the line.
         x[2] = (2.0 * G * (10.0 - x[1])).sqrt();
     }
-    let sol = solve(
+    for (method, sol) in both(
         &Brachistochrone,
         &Mesh::uniform(4, 10),
         &g,
@@ -181,65 +198,78 @@ fn brachistochrone_time() {
             mirror_negative_curvature: true,
             ..Default::default()
         },
-    );
-    assert!(
-        sol.status.is_converged(),
-        "{:?} {:?}",
-        sol.status,
-        sol.stats
-    );
-    assert!((sol.t_f - 1.801_603_122_5).abs() < 1e-8, "t_f {}", sol.t_f);
-    // The solution's own controls fly it to the end point.
-    let tr = integrate(&Brachistochrone, &sol, &Default::default());
-    let end = tr.x.last().unwrap();
-    assert!(
-        (end[0] - 10.0).abs() < 1e-6 && (end[1] - 5.0).abs() < 1e-6,
-        "{end:?}"
-    );
+    ) {
+        assert!(
+            sol.status.is_converged(),
+            "{method}: {:?} {:?}",
+            sol.status,
+            sol.stats
+        );
+        assert!(
+            (sol.t_f - 1.801_603_122_5).abs() < 1e-8,
+            "{method}: t_f {}",
+            sol.t_f
+        );
+        // The solution's own controls fly it to the end point.
+        let tr = integrate(&Brachistochrone, &sol, &Default::default());
+        let end = tr.x.last().unwrap();
+        assert!(
+            (end[0] - 10.0).abs() < 1e-6 && (end[1] - 5.0).abs() < 1e-6,
+            "{method}: {end:?}"
+        );
+    }
 }
 
 #[test]
 fn zermelo_constant_current() {
     let g = line_guess(&[0.0, 0.0], &[3.0, 2.0], &[0.5], 3.0);
-    let sol = solve(&Zermelo, &Mesh::uniform(2, 6), &g, &SqpSettings::default());
-    assert!(sol.status.is_converged(), "{:?}", sol.status);
-    assert!(
-        (sol.t_f - 3.279_258_620_014).abs() < 1e-8,
-        "t_f {}",
-        sol.t_f
-    );
+    for (method, sol) in both(&Zermelo, &Mesh::uniform(2, 6), &g, &SqpSettings::default()) {
+        assert!(sol.status.is_converged(), "{method}: {:?}", sol.status);
+        assert!(
+            (sol.t_f - 3.279_258_620_014).abs() < 1e-8,
+            "{method}: t_f {}",
+            sol.t_f
+        );
+    }
 }
 
 #[test]
 fn bryson_denham_cost() {
     let g = line_guess(&[0.0, 1.0, 0.0], &[0.0, -1.0, 4.0], &[-2.0], 1.0);
-    let sol = solve(
+    for (method, sol) in both(
         &BrysonDenham,
         &Mesh::uniform(6, 8),
         &g,
         &SqpSettings::default(),
-    );
-    assert!(sol.status.is_converged(), "{:?}", sol.status);
-    let j = sol.x_final[2];
-    // Node-only path constraints may undercut the continuous optimum slightly.
-    assert!(j < 4.0 + 1e-4 && j > 4.0 - 2e-3, "J {j}");
+    ) {
+        assert!(sol.status.is_converged(), "{method}: {:?}", sol.status);
+        let j = sol.x_final[2];
+        // Node-only path constraints may undercut the continuous optimum slightly; the
+        // interior point also bounds x between the nodes, so it may not.
+        assert!(j < 4.0 + 1e-4 && j > 4.0 - 2e-3, "{method}: J {j}");
+    }
 }
 
 #[test]
 fn unit_speed_min_time_turn() {
     let g = line_guess(&[0.0, 0.0, 0.0], &[4.0, 4.0, PI / 2.0], &[0.27], 5.66);
-    let sol = solve(
+    let exact = 5.813_437_013_914_182;
+    for (method, sol) in both(
         &UnitTurn,
         &Mesh::uniform(12, 8),
         &g,
         &SqpSettings::default(),
-    );
-    assert!(
-        sol.status.is_converged(),
-        "{:?} {:?}",
-        sol.status,
-        sol.stats
-    );
-    let exact = 5.813_437_013_914_182;
-    assert!((sol.t_f - exact).abs() < 2e-3, "t_f {} vs {exact}", sol.t_f);
+    ) {
+        assert!(
+            sol.status.is_converged(),
+            "{method}: {:?} {:?}",
+            sol.status,
+            sol.stats
+        );
+        assert!(
+            (sol.t_f - exact).abs() < 2e-3,
+            "{method}: t_f {} vs {exact}",
+            sol.t_f
+        );
+    }
 }
