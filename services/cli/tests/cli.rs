@@ -241,12 +241,22 @@ fn a_leg_is_solved_and_verified() {
 
 #[test]
 fn a_leg_that_does_not_converge_exits_3_unless_partial_results_are_allowed() {
-    // A zero-length leg (the same state at both ends) stops at the iteration limit today
-    // (degenerate legs are the subject of a later change; replace it then by another leg
-    // that does not converge).
+    // A zero-length leg (the same state at both ends) is refused by validation, naming `to`.
     let f = tmp("zero-leg.json");
     let s = r#"{"x_m": 20000, "y_m": 20000, "h_m": 4000, "speed_mps": 250, "course_deg": 0}"#;
     std::fs::write(&f, format!(r#"{{"from": {s}, "to": {s}}}"#)).unwrap();
+    let o = uavmp(&["leg", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("to: the same state as from"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A 500-m turn-back (the hard leg of a later change; replace it by another leg that
+    // does not converge once that one does) stops at the iteration limit today.
+    let f = tmp("turn-back-leg.json");
+    let to = r#"{"x_m": 20500, "y_m": 20000, "h_m": 4000, "speed_mps": 250, "course_deg": 180}"#;
+    std::fs::write(&f, format!(r#"{{"from": {s}, "to": {to}}}"#)).unwrap();
     let o = uavmp(&["leg", f.to_str().unwrap()]);
     assert_eq!(
         o.status.code(),

@@ -58,15 +58,15 @@ impl PathRequest {
                 obstacles: self.obstacles.clone(),
             };
             if let Err(e) = validate_mission(source_name, &m) {
-                problems.extend(e.problems.into_iter().map(|p| {
-                    Problem {
-                        path: p
-                            .path
-                            .replace("uavs[0].entry", "from")
-                            .replace("uavs[0].exit", "to")
-                            .replace("aircraft.request.", "aircraft."),
-                        message: p.message,
-                    }
+                // The request's own names, in paths and in messages that name a field.
+                let own = |t: &str| {
+                    t.replace("uavs[0].entry", "from")
+                        .replace("uavs[0].exit", "to")
+                        .replace("aircraft.request.", "aircraft.")
+                };
+                problems.extend(e.problems.into_iter().map(|p| Problem {
+                    path: own(&p.path),
+                    message: own(&p.message),
                 }));
             }
         }

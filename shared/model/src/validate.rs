@@ -381,6 +381,7 @@ pub fn validate_mission(source_name: &str, m: &Mission) -> Result<(), InputError
             &obstacles,
         );
     }
+    zero_length_legs(&mut c, m);
     if c.problems.is_empty() {
         Ok(())
     } else {
@@ -388,6 +389,58 @@ pub fn validate_mission(source_name: &str, m: &Mission) -> Result<(), InputError
             source_name: source_name.to_string(),
             problems: c.problems,
         })
+    }
+}
+
+/// Whether two states are the same boundary state: within 0.5 m of each other, and speed
+/// (0.05 m/s), course, pitch and roll (0.05°) equal. A leg between them would have zero
+/// length — nothing to optimise, t_f = 0 — which the GPM transcription cannot represent
+/// (its time is t_f·τ). The same point with another course or speed is a leg with a loop.
+pub fn same_state(a: &State, b: &State) -> bool {
+    let d = ((a.x_m - b.x_m).powi(2) + (a.y_m - b.y_m).powi(2) + (a.h_m - b.h_m).powi(2)).sqrt();
+    let angle = |x: f64, y: f64| {
+        let r = (x - y).rem_euclid(360.0);
+        r.min(360.0 - r) <= 0.05
+    };
+    d <= 0.5
+        && (a.speed_mps - b.speed_mps).abs() <= 0.05
+        && angle(a.course_deg, b.course_deg)
+        && (a.pitch_deg - b.pitch_deg).abs() <= 0.05
+        && (a.roll_deg - b.roll_deg).abs() <= 0.05
+}
+
+/// Refuses zero-length legs: a target at the same state as another target or as a UAV's
+/// entry or exit, and a UAV whose exit is its entry (the leg it flies when it gets no
+/// target), each reported on the later of the two fields.
+fn zero_length_legs(c: &mut Collector, m: &Mission) {
+    const WHY: &str = "a leg between them would have zero length (nothing to fly, t_f = 0); move one of them or give it another course or speed";
+    for (i, u) in m.uavs.iter().enumerate() {
+        if same_state(&u.entry, &u.exit) {
+            c.push(
+                format!("uavs[{i}].exit"),
+                format!("the same state as uavs[{i}].entry: {WHY}"),
+            );
+        }
+    }
+    for (j, t) in m.targets.iter().enumerate() {
+        for (k, o) in m.targets[..j].iter().enumerate() {
+            if same_state(&o.state, &t.state) {
+                c.push(
+                    format!("targets[{j}].state"),
+                    format!("the same state as targets[{k}].state: {WHY}"),
+                );
+            }
+        }
+        for (i, u) in m.uavs.iter().enumerate() {
+            for (end, s) in [("entry", &u.entry), ("exit", &u.exit)] {
+                if same_state(s, &t.state) {
+                    c.push(
+                        format!("targets[{j}].state"),
+                        format!("the same state as uavs[{i}].{end}: {WHY}"),
+                    );
+                }
+            }
+        }
     }
 }
 

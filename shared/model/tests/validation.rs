@@ -280,3 +280,56 @@ fn the_json_schema_names_exactly_the_fields_the_parser_takes() {
     assert_eq!(with(&v["obstacles"][0], &geo), props(&defs["obstacle"]));
     assert_eq!(keys(&v["aircraft"]["full"]), props(&defs["aircraft"]));
 }
+
+/// A zero-length leg is refused by name: a target at a UAV's entry state, two targets at one
+/// state, a UAV whose exit is its entry; the same point with another course is a leg (a
+/// loop) and accepted.
+#[test]
+fn zero_length_legs_are_refused_and_loops_are_not() {
+    assert_refused(
+        &with(|v| v["targets"][2]["state"] = v["uavs"][1]["entry"].clone()),
+        "targets[2].state: the same state as uavs[1].entry",
+    );
+    assert_refused(
+        &with(|v| v["targets"][4]["state"] = v["targets"][0]["state"].clone()),
+        "targets[4].state: the same state as targets[0].state",
+    );
+    assert_refused(
+        &with(|v| v["uavs"][0]["exit"] = v["uavs"][0]["entry"].clone()),
+        "uavs[0].exit: the same state as uavs[0].entry",
+    );
+    // 360° away is the same course; 0.3 m away the same point.
+    assert_refused(
+        &with(|v| {
+            let mut s = v["uavs"][1]["entry"].clone();
+            s["course_deg"] = (s["course_deg"].as_f64().unwrap() + 360.0).into();
+            s["x_m"] = (s["x_m"].as_f64().unwrap() + 0.3).into();
+            v["targets"][2]["state"] = s;
+        }),
+        "zero length",
+    );
+    for loop_leg in [
+        with(|v| {
+            let mut s = v["uavs"][1]["entry"].clone();
+            s["course_deg"] = (s["course_deg"].as_f64().unwrap() + 90.0).into();
+            v["targets"][2]["state"] = s;
+        }),
+        with(|v| {
+            let mut s = v["uavs"][1]["entry"].clone();
+            s["speed_mps"] = (s["speed_mps"].as_f64().unwrap() - 10.0).into();
+            v["targets"][2]["state"] = s;
+        }),
+    ] {
+        assert!(problems(&loop_leg).is_empty(), "{:?}", problems(&loop_leg));
+    }
+    // A leg request with the same state at both ends says so on `to`.
+    let s = r#"{"x_m": 20000, "y_m": 20000, "h_m": 4000, "speed_mps": 250, "course_deg": 0}"#;
+    let e = PathRequest::parse("leg.json", &format!(r#"{{"from": {s}, "to": {s}}}"#))
+        .expect_err("a zero-length leg is refused");
+    assert!(
+        e.problems
+            .iter()
+            .any(|p| p.to_string().contains("to: the same state as from")),
+        "{e}"
+    );
+}
