@@ -227,22 +227,21 @@ pub fn solve_ipm<P: OcpProblem>(
     let theta_max = 1e4 * theta0.max(1.0);
     let theta_min = 1e-4 * theta0.max(1.0);
     let mut status = SolveStatus::IterationLimit;
-    for _iter in 0..o.max_iterations {
-        let _ = ();
+    for _ in 0..o.max_iterations {
         stats.qps += 1;
         let rows = &at.rows;
         let c: Vec<f64> = rows.b[..m_eq].iter().map(|x| -x).collect();
         let r_in = &rows.b[m_eq..];
-        let (a_eq_t_y, a_in_t_l) = {
+        // Aᵀ(y, λ), the constraints' part of the Lagrangian's gradient (A_in = −∇r).
+        let a_t_mult = {
             let mut full = vec![0.0; m_eq + m_in];
             full[..m_eq].copy_from_slice(&y);
             full[m_eq..].copy_from_slice(&lam);
-            (mul_t(&rows.a, &full, nvar), ())
+            mul_t(&rows.a, &full, nvar)
         };
-        let _ = a_in_t_l;
-        // Dual infeasibility ∇f + Aᵀ(y, λ) − z_L + z_U (A_in = −∇r).
+        // Dual infeasibility ∇f + Aᵀ(y, λ) − z_L + z_U.
         let rd: Vec<f64> = (0..nvar)
-            .map(|v| at.grad[v] + a_eq_t_y[v] - zl[v] + zu[v])
+            .map(|v| at.grad[v] + a_t_mult[v] - zl[v] + zu[v])
             .collect();
         let primal = norm_inf(&c).max(
             r_in.iter()
@@ -264,8 +263,7 @@ pub fn solve_ipm<P: OcpProblem>(
                 .iter()
                 .zip(&lam)
                 .fold(0.0f64, |a, (s, l)| a.max((s * l - mu).abs()));
-            for (v, b) in z.iter().enumerate().map(|(i, v)| (v, &bounds[i])).zip(0..) {
-                let ((zv, bd), i) = (v, b);
+            for (i, (zv, bd)) in z.iter().zip(&bounds).enumerate() {
                 if let Some(l) = bd.lo {
                     e = e.max(((zv - l) * zl[i] - mu).abs());
                 }
@@ -302,7 +300,7 @@ pub fn solve_ipm<P: OcpProblem>(
         let mut rhs = vec![0.0; nvar + m_eq + m_in];
         for v in 0..nvar {
             let b = bounds[v];
-            rhs[v] = -(at.grad[v] + a_eq_t_y[v]) + b.lo.map_or(0.0, |l| mu / (z[v] - l))
+            rhs[v] = -(at.grad[v] + a_t_mult[v]) + b.lo.map_or(0.0, |l| mu / (z[v] - l))
                 - b.hi.map_or(0.0, |h| mu / (h - z[v]));
         }
         rhs[nvar..nvar + m_eq].copy_from_slice(&rows.b[..m_eq]);
