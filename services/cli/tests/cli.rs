@@ -252,11 +252,16 @@ fn a_leg_that_does_not_converge_exits_3_unless_partial_results_are_allowed() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    // A 500-m turn-back (the hard leg of a later change; replace it by another leg that
-    // does not converge once that one does) stops at the iteration limit today.
-    let f = tmp("turn-back-leg.json");
-    let to = r#"{"x_m": 20500, "y_m": 20000, "h_m": 4000, "speed_mps": 250, "course_deg": 180}"#;
-    std::fs::write(&f, format!(r#"{{"from": {s}, "to": {to}}}"#)).unwrap();
+    // A leg no aircraft of this type can fly: a 4000-m climb at constant speed with 10 N of
+    // thrust (the energy is not there), so no solver can converge on it.
+    let f = tmp("impossible-leg.json");
+    let from = r#"{"x_m": 0, "y_m": 0, "h_m": 2000, "speed_mps": 250, "course_deg": 0}"#;
+    let to = r#"{"x_m": 0, "y_m": 20000, "h_m": 6000, "speed_mps": 250, "course_deg": 0}"#;
+    std::fs::write(
+        &f,
+        format!(r#"{{"from": {from}, "to": {to}, "aircraft": {{"thrust_max_n": 10}}}}"#),
+    )
+    .unwrap();
     let o = uavmp(&["leg", f.to_str().unwrap()]);
     assert_eq!(
         o.status.code(),

@@ -357,9 +357,21 @@ pub fn solve_ipm<P: OcpProblem>(
             .map(|v| bounds[v].hi.map_or(0.0, |h| h - z[v]))
             .collect();
         let neg_dz: Vec<f64> = dz.iter().map(|d| -d).collect();
+        // t_f moves by at most `SqpSettings::tf_trust` of itself per iteration (0.2, the
+        // SQP's trust bound; 0.5 let the turn-back below converge too, in 3.0 s instead of
+        // 0.21 s): a first
+        // Newton step from a poor start can otherwise collapse it (seen on a 500-m
+        // turn-back: 85.6 s to 1.8 s in one step, and no acceptable step after).
+        let t = lay.t;
+        let tf_cap = if dz[t] != 0.0 {
+            (s.tf_trust * z[t] / dz[t].abs()).min(1.0)
+        } else {
+            1.0
+        };
         let alpha_max = step_max(&sl, &ds)
             .min(step_max(&lo_gap, dz))
-            .min(step_max(&hi_gap, &neg_dz));
+            .min(step_max(&hi_gap, &neg_dz))
+            .min(tf_cap);
         let alpha_dual = step_max(&lam, dl)
             .min(step_max(&zl, &dzl))
             .min(step_max(&zu, &dzu));
