@@ -1,19 +1,19 @@
-//! Hard legs that once failed: a 500-m turn-back (two targets 500 m apart with opposite
-//! courses) stopped at the iteration limit at t_f 45.9 s; from the CBC guess it must
-//! converge, flyable, within 0.5 % of CasADi + IPOPT's optimum on an RK4 multiple-shooting
-//! transcription (85.56 s with N = 100, 85.52 s with N = 200; the figures the issue on hard
-//! legs recorded).
+//! Hard legs from the CBC guess (the loops the straight line lacks), converged and flyable
+//! within 0.5 % of CasADi + IPOPT's optimum on an RK4 multiple-shooting transcription with
+//! N = 100, as `cargo bench -p uavmp-experiments --bench peer -- --legs hard` measured it
+//! (2026-12-17): a 500-m turn-back (which once stopped at the iteration limit at t_f 45.9 s),
+//! IPOPT 85.5625 s; a 4000-m climb with a turn-back within 1.5 km, IPOPT 128.998 s.
 
 use uavmp_gpm::LegOptions;
 use uavmp_model::{Aircraft, State};
 use uavmp_paths::guess::GuessKind;
 use uavmp_pipeline::legs::solve_leg_from;
 
-fn state(x: f64, y: f64, course: f64) -> uavmp_model::StateRad {
+fn state(x: f64, y: f64, h: f64, course: f64) -> uavmp_model::StateRad {
     State {
         x_m: x,
         y_m: y,
-        h_m: 4000.0,
+        h_m: h,
         speed_mps: 250.0,
         course_deg: course,
         pitch_deg: 0.0,
@@ -22,25 +22,42 @@ fn state(x: f64, y: f64, course: f64) -> uavmp_model::StateRad {
     .to_rad()
 }
 
-#[test]
-fn a_500_m_turn_back_converges_to_the_peer_optimum() {
-    let ac = Aircraft::default();
+fn solve(from: uavmp_model::StateRad, to: uavmp_model::StateRad) -> (String, f64) {
     let run = solve_leg_from(
         GuessKind::Ci,
-        &state(20_000.0, 20_000.0, 0.0),
-        &state(20_500.0, 20_000.0, 180.0),
+        &from,
+        &to,
         &[],
-        &ac,
+        &Aircraft::default(),
         None,
         &LegOptions::default(),
     )
     .unwrap();
     let out = run.output();
     assert_eq!(out.status, "converged", "{:?}", out.reason);
-    let ipopt = 85.52;
-    assert!(
-        ((out.t_f_s - ipopt) / ipopt).abs() < 0.005,
-        "t_f {} vs IPOPT's {ipopt}",
-        out.t_f_s
-    );
+    (out.status.to_string(), out.t_f_s)
+}
+
+#[test]
+fn hard_legs_converge_to_the_peer_optimum() {
+    for (name, from, to, ipopt) in [
+        (
+            "turn-back 500 m",
+            state(20_000.0, 20_000.0, 4000.0, 0.0),
+            state(20_500.0, 20_000.0, 4000.0, 180.0),
+            85.5625,
+        ),
+        (
+            "climb 4000 m, turn-back",
+            state(0.0, 0.0, 2000.0, 0.0),
+            state(0.0, 1500.0, 6000.0, 180.0),
+            128.998,
+        ),
+    ] {
+        let (_, t_f) = solve(from, to);
+        assert!(
+            ((t_f - ipopt) / ipopt).abs() < 0.005,
+            "{name}: t_f {t_f} vs IPOPT's {ipopt}"
+        );
+    }
 }
