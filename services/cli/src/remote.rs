@@ -197,7 +197,7 @@ pub fn submit(
         while let Ok(Some(_)) = events.try_recv() {}
     }
     eprintln!();
-    let v = fetch_result(&s, &id, Some(out), exports, z)?;
+    let v = fetch_result(&s, &client, &id, Some(out), exports, z)?;
     Ok(v["all_legs_converged"].as_bool() == Some(true))
 }
 
@@ -245,20 +245,21 @@ pub fn result(id: &str, out: Option<&Path>, exports: &ExportOpts, z: &ZenohOpts)
     if let Some(dir) = out {
         crate::output::check_out_dir(dir)?;
     }
-    z.client()?;
+    let client = z.client()?;
     let s = z.session()?;
-    fetch_result(&s, id, out, exports, z).map(|_| ())
+    fetch_result(&s, &client, id, out, exports, z).map(|_| ())
 }
 
 /// Prints the result, or writes it into `out`; the result document.
 fn fetch_result(
     s: &zenoh::Session,
+    client: &str,
     id: &str,
     out: Option<&Path>,
     exports: &ExportOpts,
     z: &ZenohOpts,
 ) -> Result<Value> {
-    let v = ask(s, &keys::result(&z.client()?, id), Vec::new(), z.timeout())?;
+    let v = ask(s, &keys::result(client, id), Vec::new(), z.timeout())?;
     if let Some(e) = error_of(&v) {
         bail!("{e}");
     }

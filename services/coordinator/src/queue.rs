@@ -60,24 +60,22 @@ impl<K: Clone + Eq + Hash, V> Turns<K, V> {
 /// Clients in turn, each with its missions in turn, each with its legs in order.
 #[derive(Debug, Default)]
 pub struct LegQueue {
-    clients: Turns<String, ()>,
+    /// Clients with legs waiting, in turn order (each once).
+    clients: VecDeque<String>,
     missions: HashMap<String, Turns<String, u32>>,
     len: usize,
 }
 
 impl LegQueue {
     fn push(&mut self, client: &str, id: &str, leg: u32, first: bool) {
-        let client = client.to_string();
-        let ms = self.missions.entry(client.clone()).or_default();
+        let ms = self.missions.entry(client.to_string()).or_default();
         let was_idle = ms.order.is_empty();
         ms.push(&id.to_string(), leg, first);
-        // The client level holds one marker per client with legs waiting.
-        if first && !was_idle {
-            self.clients.items.remove(&client);
-            self.clients.order.retain(|c| *c != client);
-        }
-        if first || was_idle {
-            self.clients.push(&client, (), first);
+        if first {
+            self.clients.retain(|c| c != client);
+            self.clients.push_front(client.to_string());
+        } else if was_idle {
+            self.clients.push_back(client.to_string());
         }
         self.len += 1;
     }
@@ -96,7 +94,7 @@ impl LegQueue {
 
     /// The next leg (mission id, leg).
     pub fn pop(&mut self) -> Option<(String, u32)> {
-        let (client, ()) = self.clients.pop()?;
+        let client = self.clients.pop_front()?;
         let ms = self
             .missions
             .get_mut(&client)
@@ -105,7 +103,7 @@ impl LegQueue {
         if ms.order.is_empty() {
             self.missions.remove(&client);
         } else {
-            self.clients.push(&client, (), false);
+            self.clients.push_back(client);
         }
         self.len -= 1;
         Some((id, leg))

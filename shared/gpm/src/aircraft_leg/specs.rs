@@ -1,4 +1,5 @@
-//! The article's mission as legs to fly (benchmarks and tests).
+//! Legs to fly for benchmarks and tests: the article's mission, and hard legs it does not
+//! draw.
 
 use super::*;
 
@@ -43,4 +44,48 @@ pub fn article_legs() -> Vec<LegSpec> {
         }
     }
     legs
+}
+
+/// Hard legs the article's random study does not draw, no domes, the default aircraft at
+/// 250 m/s, level: a 500-m turn-back, a 7000-m climb within 2 km, a 4000-m climb with a
+/// turn-back within 1.5 km (docs/benchmarks.md "Hard legs").
+pub fn hard_legs() -> Vec<LegSpec> {
+    let s = |x: f64, y: f64, h: f64, course_deg: f64| {
+        uavmp_model::State {
+            x_m: x,
+            y_m: y,
+            h_m: h,
+            speed_mps: 250.0,
+            course_deg,
+            pitch_deg: 0.0,
+            roll_deg: 0.0,
+        }
+        .to_rad()
+    };
+    [
+        (
+            "turn-back 500 m",
+            s(20_000.0, 20_000.0, 4000.0, 0.0),
+            s(20_500.0, 20_000.0, 4000.0, 180.0),
+        ),
+        (
+            "climb 7000 m in 2 km",
+            s(0.0, 0.0, 2000.0, 0.0),
+            s(0.0, 2000.0, 9000.0, 0.0),
+        ),
+        (
+            "climb 4000 m, turn-back",
+            s(0.0, 0.0, 2000.0, 0.0),
+            s(0.0, 1500.0, 6000.0, 180.0),
+        ),
+    ]
+    .into_iter()
+    .map(|(name, start, end)| LegSpec {
+        name: name.into(),
+        aircraft: Aircraft::default(),
+        start,
+        end,
+        obstacles: Vec::new(),
+    })
+    .collect()
 }
