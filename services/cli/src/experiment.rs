@@ -1,11 +1,11 @@
-//! `uavmp experiment paper|random`: the article's experiments, with a progress line on
-//! stderr and a summary of what was written.
+//! `uavmp experiment paper|random|hard`: the article's experiments and the hard-leg study,
+//! with a progress line on stderr and a summary of what was written.
 
 use anyhow::{Result, bail};
 use clap::Subcommand;
 use std::path::PathBuf;
 use std::time::Instant;
-use uavmp_experiments::{RandomOptions, run_paper, run_random};
+use uavmp_experiments::{HardOptions, RandomOptions, run_hard, run_paper, run_random};
 use uavmp_model::InputError;
 use uavmp_paths::guess::GuessKind;
 
@@ -33,6 +33,40 @@ pub enum ExperimentCmd {
         #[arg(long, default_value_t = 5)]
         missions: usize,
     },
+    /// Hard legs the article does not draw: short chords (0.3–10 km), large climbs, helices,
+    /// ends next to a dome, loops to the same point. Interrupt at any time; the same command
+    /// resumes.
+    Hard {
+        /// Seeded legs per kind.
+        #[arg(long, default_value_t = 40)]
+        legs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "out/experiment-hard")]
+        out: PathBuf,
+        /// Initial guesses to compare, comma-separated.
+        #[arg(long, default_value = "si,ci")]
+        guesses: String,
+    },
+}
+
+/// `--guesses`: a comma-separated list of guess names.
+fn parse_guesses(list: &str) -> Result<Vec<GuessKind>> {
+    let mut kinds = Vec::new();
+    for g in list.split(',').map(str::trim).filter(|g| !g.is_empty()) {
+        match GuessKind::parse(g) {
+            Some(k) => kinds.push(k),
+            None => bail!(InputError::single(
+                "--guesses",
+                "",
+                format!("\"{g}\" is not one of si, bi, vi, ci, cr")
+            )),
+        }
+    }
+    if kinds.is_empty() {
+        bail!(InputError::single("--guesses", "", "names no guess"));
+    }
+    Ok(kinds)
 }
 
 /// A progress bar on stderr: done/total, time elapsed and time left. The rate is measured
@@ -88,17 +122,7 @@ pub fn run(cmd: ExperimentCmd) -> Result<()> {
             guesses,
             missions,
         } => {
-            let mut kinds = Vec::new();
-            for g in guesses.split(',').map(str::trim).filter(|g| !g.is_empty()) {
-                match GuessKind::parse(g) {
-                    Some(k) => kinds.push(k),
-                    None => bail!(InputError::single(
-                        "--guesses",
-                        "",
-                        format!("\"{g}\" is not one of si, bi, vi, ci, cr")
-                    )),
-                }
-            }
+            let kinds = parse_guesses(&guesses)?;
             if samples == 0 {
                 bail!(InputError::single("--samples", "", "must be at least 1"));
             }
@@ -113,6 +137,36 @@ pub fn run(cmd: ExperimentCmd) -> Result<()> {
                 "{} samples ({} from an earlier run, resumed)",
                 r.samples, r.resumed
             );
+            for f in &r.files {
+                println!("wrote {}", f.display());
+            }
+        }
+        ExperimentCmd::Hard {
+            legs,
+            seed,
+            out,
+            guesses,
+        } => {
+            let guesses = parse_guesses(&guesses)?;
+            if legs == 0 {
+                bail!(InputError::single("--legs", "", "must be at least 1"));
+            }
+            let opts = HardOptions {
+                legs_per_kind: legs,
+                seed,
+                guesses,
+            };
+            let r = run_hard(&out, &opts, &progress_bar("samples"))?;
+            println!(
+                "{} samples ({} from an earlier run, resumed)",
+                r.samples, r.resumed
+            );
+            for (kind, with_path, converged) in &r.ci_converged {
+                println!(
+                    "{}: GPM from CI converged and flyable on {converged} of {with_path} legs with a CBC path",
+                    kind.name()
+                );
+            }
             for f in &r.files {
                 println!("wrote {}", f.display());
             }

@@ -1,11 +1,14 @@
 //! Peer benchmark (docs/benchmarks.md "Peer: CasADi + FATROP / IPOPT"): our stage-3 leg
 //! solver against CasADi on the same legs, side by side in one run.
 //!
-//! `cargo bench -p uavmp-experiments --bench peer -- [--legs article|random|all]
-//! [--random-per-class K] [--seed S] [--n 100] [--rk4-steps 1] [--constr-tol TOL] [--out CSV]`
+//! `cargo bench -p uavmp-experiments --bench peer -- [--legs article|random|all|hard]
+//! [--random-per-class K] [--hard-per-kind K] [--guess si|ci] [--seed S] [--n 100]
+//! [--rk4-steps 1] [--constr-tol TOL] [--out CSV]`
 //!
 //! Default: the article's 8 legs and 5 random legs per class of the article's six (seed 1,
-//! `uavmp_paths::classes::random_legs`). Each leg is solved by ours
+//! `uavmp_paths::classes::random_legs`); `--legs hard`: the three hand-made hard legs of
+//! `uavmp_gpm::hard_legs` and K seeded legs per kind of `uavmp_paths::hard` (default 4).
+//! Each leg is solved by ours
 //! (`uavmp_gpm::solve_leg_si`, default `LegOptions`, from the straight-line guess SI), then
 //! all legs by shared/experiments/peer/casadi_legs.py in a venv under the target directory
 //! (`target/tmp/peer-venv`, CasADi pinned to `CASADI_VERSION` from PyPI): the same problem by
@@ -15,7 +18,9 @@
 //! course change exceeds 135° (keeping the better; the times add up). The trajectory each
 //! CasADi solver returns is flown by our own check (`flight_check::verify_flight`, its
 //! control history held piecewise constant over the N intervals), so "flyable" means the same
-//! on both sides. Without python3, pip or the network it prints `SKIPPED: <reason>`, exits 0.
+//! on both sides. `--guess ci`: ours as `uavmp plan` solves a leg (from the CBC path,
+//! `uavmp_pipeline::legs::solve_leg_from`), CasADi from the guess ours started from.
+//! Without python3, pip or the network it prints `SKIPPED: <reason>`, exits 0.
 
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -31,7 +36,10 @@ use uavmp_gpm::{
     straight_line_guess,
 };
 use uavmp_model::{Aircraft, Obstacle, StateRad};
+use uavmp_pipeline::legs::solve_leg_from;
 use uavmp_paths::classes::{LegClass, random_legs};
+use uavmp_paths::guess::GuessKind;
+use uavmp_paths::hard::{HardKind, hard_legs};
 
 /// The CasADi release installed into the venv (its PyPI wheel ships the FATROP and IPOPT
 /// plugins; the bench checks both before it starts).
@@ -43,6 +51,12 @@ const SOLVERS: [&str; 3] = ["fatrop_cg", "ipopt_cg", "ipopt"];
 struct Args {
     legs: String,
     per_class: usize,
+    /// Seeded legs per kind of `uavmp_paths::hard` with `--legs hard`.
+    hard_per_kind: usize,
+    /// The guess both sides start from: "si" (the straight line) or "ci" (the CBC path, as
+    /// `uavmp plan` does; CasADi then gets the guess ours started from, re-planned turns
+    /// included).
+    guess: String,
     seed: u64,
     n: usize,
     rk4_steps: usize,
@@ -54,6 +68,8 @@ fn parse_args() -> Result<Args, String> {
     let mut a = Args {
         legs: "all".into(),
         per_class: 5,
+        hard_per_kind: 4,
+        guess: "si".into(),
         seed: 1,
         n: 100,
         rk4_steps: 1,
@@ -73,13 +89,17 @@ fn parse_args() -> Result<Args, String> {
                 a.per_class = val()?.parse().map_err(|e| format!("{k}: {e}"))?
             }
             "--seed" => a.seed = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
+            "--hard-per-kind" => {
+                a.hard_per_kind = val()?.parse().map_err(|e| format!("{k}: {e}"))?
+            }
+            "--guess" => a.guess = val()?,
             "--n" => a.n = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--rk4-steps" => a.rk4_steps = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--constr-tol" => a.constr_tol = Some(val()?.parse().map_err(|e| format!("{k}: {e}"))?),
             "--out" => a.out = Some(PathBuf::from(val()?)),
             "-h" | "--help" => {
                 println!(
-                    "peer [--legs article|random|all|hard] [--random-per-class K] [--seed S] [--n N] [--rk4-steps M] [--constr-tol TOL] [--out CSV]"
+                    "peer [--legs article|random|all|hard] [--random-per-class K] [--hard-per-kind K] [--guess si|ci] [--seed S] [--n N] [--rk4-steps M] [--constr-tol TOL] [--out CSV]"
                 );
                 std::process::exit(0);
             }
@@ -88,6 +108,9 @@ fn parse_args() -> Result<Args, String> {
     }
     if !["article", "random", "all", "hard"].contains(&a.legs.as_str()) {
         return Err(format!("--legs {}: article, random, all or hard", a.legs));
+    }
+    if !["si", "ci"].contains(&a.guess.as_str()) {
+        return Err(format!("--guess {}: si or ci", a.guess));
     }
     if a.n < 2 || a.rk4_steps < 1 {
         return Err("--n ≥ 2 and --rk4-steps ≥ 1".into());
@@ -227,21 +250,24 @@ fn starts_of(spec: &LegSpec) -> Vec<Start> {
     }
     courses
         .into_iter()
-        .map(|c| {
-            let guess = straight_line_guess(&spec.start, &spec.end, c);
-            let last = guess.states[guess.states.len() - 1];
-            let mut end = spec.end;
-            end.course = unwrap_course_near(spec.end.course, last[PSI]);
-            let mut start = spec.start;
-            start.course = unwrap_course_near(spec.start.course, guess.states[0][PSI]);
-            Start {
-                start,
-                end,
-                domes: domes_near(&spec.aircraft, &spec.obstacles, &guess.states),
-                guess,
-            }
-        })
+        .map(|c| start_of(spec, straight_line_guess(&spec.start, &spec.end, c)))
         .collect()
+}
+
+/// The start `uavmp_gpm::solve_leg` makes of a guess: courses unwrapped to the guess's, the
+/// domes near it.
+fn start_of(spec: &LegSpec, guess: uavmp_gpm::InitialGuess) -> Start {
+    let last = guess.states[guess.states.len() - 1];
+    let mut end = spec.end;
+    end.course = unwrap_course_near(spec.end.course, last[PSI]);
+    let mut start = spec.start;
+    start.course = unwrap_course_near(spec.start.course, guess.states[0][PSI]);
+    Start {
+        start,
+        end,
+        domes: domes_near(&spec.aircraft, &spec.obstacles, &guess.states),
+        guess,
+    }
 }
 
 fn legs_of(a: &Args) -> Vec<Leg> {
@@ -254,6 +280,27 @@ fn legs_of(a: &Args) -> Vec<Leg> {
                 starts: starts_of(&spec),
                 spec,
             });
+        }
+        let ac = Aircraft::default();
+        for kind in HardKind::ALL {
+            for (k, l) in hard_legs(kind, a.hard_per_kind, a.seed, &ac)
+                .into_iter()
+                .enumerate()
+            {
+                let spec = LegSpec {
+                    name: format!("{}:{k}", kind.name()),
+                    aircraft: ac,
+                    start: l.from,
+                    end: l.to,
+                    obstacles: l.obstacles,
+                };
+                out.push(Leg {
+                    name: spec.name.clone(),
+                    class: kind.name().into(),
+                    starts: starts_of(&spec),
+                    spec,
+                });
+            }
         }
         return out;
     }
@@ -653,28 +700,56 @@ fn main() {
     let run_t0 = Instant::now();
     let opts = LegOptions::default();
     let margin = opts.obstacle_margin_m;
-    let legs = legs_of(&a);
-    let legs_file = work.join("legs.json");
-    std::fs::write(&legs_file, legs_json(&legs, &a, margin).to_string()).expect("legs.json");
+    let mut legs = legs_of(&a);
     eprintln!(
-        "peer: {} legs ({}), ours first, then casadi {CASADI_VERSION} (N = {}, {} RK4 step(s))",
+        "peer: {} legs ({}, from {}), ours first, then casadi {CASADI_VERSION} (N = {}, {} RK4 step(s))",
         legs.len(),
         a.legs,
+        a.guess.to_uppercase(),
         a.n,
         a.rk4_steps
     );
 
     // Ours, one leg at a time, nothing else running.
     let mut ours = Vec::new();
-    for l in &legs {
+    for l in &mut legs {
         let t0 = Instant::now();
-        let s = solve_leg_si(
-            &l.spec.aircraft,
-            &l.spec.start,
-            &l.spec.end,
-            &l.spec.obstacles,
-            &opts,
-        );
+        let s = if a.guess == "ci" {
+            // As `uavmp plan` solves a leg; CasADi starts from the guess ours started from.
+            match solve_leg_from(
+                GuessKind::Ci,
+                &l.spec.start,
+                &l.spec.end,
+                &l.spec.obstacles,
+                &l.spec.aircraft,
+                None,
+                &opts,
+            ) {
+                Ok(run) => {
+                    l.starts = vec![start_of(
+                        &l.spec,
+                        uavmp_gpm::InitialGuess {
+                            t_s: run.guess.t_s.clone(),
+                            states: run.guess.states.clone(),
+                            controls: None,
+                        },
+                    )];
+                    run.solution
+                }
+                Err(e) => {
+                    eprintln!("peer: {} has no CBC path ({}); from SI instead", l.name, e.reason);
+                    solve_leg_si(&l.spec.aircraft, &l.spec.start, &l.spec.end, &l.spec.obstacles, &opts)
+                }
+            }
+        } else {
+            solve_leg_si(
+                &l.spec.aircraft,
+                &l.spec.start,
+                &l.spec.end,
+                &l.spec.obstacles,
+                &opts,
+            )
+        };
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         let (status, reason) = s.status();
         eprintln!(
@@ -690,6 +765,8 @@ fn main() {
             qps: s.gpm.stats.qps,
         });
     }
+    let legs_file = work.join("legs.json");
+    std::fs::write(&legs_file, legs_json(&legs, &a, margin).to_string()).expect("legs.json");
     let ours_s = run_t0.elapsed().as_secs_f64();
 
     let results_file = work.join("results.jsonl");

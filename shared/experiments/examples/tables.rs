@@ -1,5 +1,5 @@
-//! Recomputes Table 5 and Figures 11–12 of the random study from the `samples.csv` in DIR —
-//! of a finished run or of one still in progress (the legs done so far):
+//! Recomputes Table 5 and Figures 11–12 of the random study (or the hard-leg study's tables)
+//! from the `samples.csv` in DIR — of a finished run or of one still in progress:
 //! `cargo run --release -p uavmp-experiments --example tables -- DIR`.
 
 fn main() {
@@ -14,7 +14,12 @@ fn main() {
             std::process::exit(2);
         }
     };
-    match uavmp_experiments::write_tables(&dir, &samples) {
+    let classes: Vec<&str> = uavmp_paths::classes::LegClass::ALL
+        .map(|c| c.name())
+        .into_iter()
+        .chain(uavmp_paths::hard::HardKind::ALL.map(|k| k.name()))
+        .collect();
+    match uavmp_experiments::write_tables(&dir, &samples, &classes) {
         Ok(files) => {
             println!("{} samples", samples.len());
             for f in files {

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 use uavmp_gpm::LegOptions;
-use uavmp_model::Aircraft;
+use uavmp_model::{Aircraft, Obstacle, StateRad};
 use uavmp_model::random::{RandomMissionSpec, random_mission};
 use uavmp_paths::classes::{LegClass, RandomLeg, random_legs};
 use uavmp_paths::guess::{GuessKind, build};
@@ -134,8 +134,28 @@ pub fn read_samples(path: &Path) -> Result<Vec<Sample>, ExperimentError> {
     Ok(text.lines().skip(1).filter_map(Sample::parse).collect())
 }
 
+/// One leg of a study: its class's name, boundary states and domes.
+#[derive(Debug, Clone)]
+pub(crate) struct StudyLeg {
+    pub class: String,
+    pub from: StateRad,
+    pub to: StateRad,
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl From<RandomLeg> for StudyLeg {
+    fn from(l: RandomLeg) -> Self {
+        StudyLeg {
+            class: l.class.name().into(),
+            from: l.from,
+            to: l.to,
+            obstacles: l.obstacles,
+        }
+    }
+}
+
 fn run_sample(
-    leg: &RandomLeg,
+    leg: &StudyLeg,
     id: usize,
     kind: GuessKind,
     ac: &Aircraft,
@@ -146,7 +166,7 @@ fn run_sample(
     let t0 = Instant::now();
     let guess = build(kind, &leg.from, &leg.to, &leg.obstacles, ac, None);
     let guess_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let class = leg.class.name().to_string();
+    let class = leg.class.clone();
     let Ok(guess) = guess else {
         return Sample {
             class,
@@ -204,7 +224,6 @@ pub fn run_random(
     opts: &RandomOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RandomReport, ExperimentError> {
-    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     // `samples_format` 2: the flown trajectory's columns (a folder of format-1 rows is
     // refused rather than mixed with them).
     let config = serde_json::json!({
@@ -214,13 +233,48 @@ pub fn run_random(
         "guesses": opts.guesses.iter().map(|g| g.name()).collect::<Vec<_>>(),
         "missions": opts.missions,
     });
+    let ac = Aircraft::default();
+    let mut legs = Vec::new();
+    for (ci, class) in LegClass::ALL.iter().enumerate() {
+        for (k, leg) in random_legs(*class, opts.samples_per_class, opts.seed, &ac)
+            .into_iter()
+            .enumerate()
+        {
+            legs.push((ci * opts.samples_per_class + k, StudyLeg::from(leg)));
+        }
+    }
+    let (config_file, samples_file, total, resumed) =
+        run_study(out, &config, &legs, &opts.guesses, &ac, progress)?;
+    let mut files = vec![config_file, samples_file.clone()];
+    files.extend(missions_table(out, opts)?);
+    let classes = LegClass::ALL.map(LegClass::name);
+    files.extend(write_tables(out, &read_samples(&samples_file)?, &classes)?);
+    Ok(RandomReport {
+        files,
+        samples: total,
+        resumed,
+    })
+}
+
+/// Runs (or resumes) every (leg, guess) sample of a study into `out/samples.csv`, after
+/// checking that `out/config.json` (written on the first run) holds the same `config`.
+/// Returns the two files, the number of samples and how many were already done.
+pub(crate) fn run_study(
+    out: &Path,
+    config: &serde_json::Value,
+    legs: &[(usize, StudyLeg)],
+    guesses: &[GuessKind],
+    ac: &Aircraft,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<(PathBuf, PathBuf, usize, usize), ExperimentError> {
+    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     let config_file = out.join("config.json");
     if config_file.exists() {
         let old = std::fs::read_to_string(&config_file)
             .map_err(|e| ExperimentError::io(&config_file, e))?;
         let old: serde_json::Value = serde_json::from_str(&old)
             .map_err(|e| ExperimentError::Input(format!("{}: {e}", config_file.display())))?;
-        if old != config {
+        if &old != config {
             return Err(ExperimentError::Input(format!(
                 "{} holds a run with other settings ({old}); use another --out or the same settings to resume",
                 config_file.display()
@@ -244,18 +298,11 @@ pub fn run_random(
             crate::write_text(&samples_file, &text[..keep])?;
         }
     }
-    let ac = Aircraft::default();
     let mut jobs = Vec::new();
-    for (ci, class) in LegClass::ALL.iter().enumerate() {
-        for (k, leg) in random_legs(*class, opts.samples_per_class, opts.seed, &ac)
-            .into_iter()
-            .enumerate()
-        {
-            let id = ci * opts.samples_per_class + k;
-            for &g in &opts.guesses {
-                if !done.contains(&(id, g.name().to_string())) {
-                    jobs.push((id, leg.clone(), g));
-                }
+    for (id, leg) in legs {
+        for &g in guesses {
+            if !done.contains(&(*id, g.name().to_string())) {
+                jobs.push((*id, leg, g));
             }
         }
     }
@@ -271,7 +318,7 @@ pub fn run_random(
     let write_err: Mutex<Option<ExperimentError>> = Mutex::new(None);
     progress(done.len(), total);
     jobs.par_iter().for_each(|(id, leg, g)| {
-        let s = run_sample(leg, *id, *g, &ac, &leg_opts);
+        let s = run_sample(leg, *id, *g, ac, &leg_opts);
         let mut f = file.lock().expect("no panics while holding the file");
         if let Err(e) = writeln!(f, "{}", s.csv()).and_then(|_| f.flush()) {
             *write_err.lock().expect("unpoisoned") = Some(ExperimentError::io(&samples_file, e));
@@ -285,14 +332,7 @@ pub fn run_random(
     if let Some(e) = write_err.into_inner().expect("unpoisoned") {
         return Err(e);
     }
-    let mut files = vec![config_file, samples_file.clone()];
-    files.extend(missions_table(out, opts)?);
-    files.extend(write_tables(out, &read_samples(&samples_file)?)?);
-    Ok(RandomReport {
-        files,
-        samples: total,
-        resumed: done.len(),
-    })
+    Ok((config_file, samples_file, total, done.len()))
 }
 
 fn missions_table(out: &Path, opts: &RandomOptions) -> Result<Vec<PathBuf>, ExperimentError> {
@@ -362,8 +402,13 @@ fn median(v: &[f64]) -> f64 {
 /// solvers land up to 0.04 s apart on these flat optima).
 pub const BEST_TOLERANCE_S: f64 = 0.1;
 
-/// The three tables and two figures, from the samples alone.
-pub fn write_tables(out: &Path, samples: &[Sample]) -> Result<Vec<PathBuf>, ExperimentError> {
+/// The three tables and two figures, from the samples alone, with the classes in the order of
+/// `classes` (those without samples left out).
+pub fn write_tables(
+    out: &Path,
+    samples: &[Sample],
+    classes: &[&str],
+) -> Result<Vec<PathBuf>, ExperimentError> {
     let guesses: Vec<String> = {
         let mut g: Vec<String> = Vec::new();
         for k in GuessKind::ALL {
@@ -373,9 +418,9 @@ pub fn write_tables(out: &Path, samples: &[Sample]) -> Result<Vec<PathBuf>, Expe
         }
         g
     };
-    let classes: Vec<String> = LegClass::ALL
+    let classes: Vec<String> = classes
         .iter()
-        .map(|c| c.name().to_string())
+        .map(|c| c.to_string())
         .filter(|c| samples.iter().any(|s| &s.class == c))
         .collect();
     let mut files = Vec::new();

@@ -86,3 +86,66 @@ pub trait OcpProblem: Sync {
         1.0
     }
 }
+
+/// `P` with its final time fixed at `t_f` (s): the same dynamics, bounds and boundary values,
+/// so a solve of it looks for a feasible trajectory of that duration (the objective's other
+/// terms, such as a control penalty, still apply). A start for the free-time problem where
+/// a free t_f collapses before the trajectory is feasible.
+pub struct FixedDuration<'a, P: OcpProblem> {
+    pub problem: &'a P,
+    pub t_f: f64,
+}
+
+impl<P: OcpProblem> OcpProblem for FixedDuration<'_, P> {
+    fn n_states(&self) -> usize {
+        self.problem.n_states()
+    }
+    fn n_controls(&self) -> usize {
+        self.problem.n_controls()
+    }
+    fn n_path(&self) -> usize {
+        self.problem.n_path()
+    }
+    fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]) {
+        self.problem.dynamics(x, u, dx)
+    }
+    fn path<S: Scalar>(&self, x: &[S], u: &[S], g: &mut [S]) {
+        self.problem.path(x, u, g)
+    }
+    fn path_relevant(&self, i: usize, x: &[f64]) -> bool {
+        self.problem.path_relevant(i, x)
+    }
+    fn bounded_between_nodes(&self) -> Vec<bool> {
+        self.problem.bounded_between_nodes()
+    }
+    fn state_bounds(&self) -> Vec<Bound> {
+        self.problem.state_bounds()
+    }
+    fn control_bounds(&self) -> Vec<Bound> {
+        self.problem.control_bounds()
+    }
+    fn tf_bound(&self) -> Bound {
+        Bound::fixed(self.problem.tf_bound().clamp(self.t_f))
+    }
+    fn initial_state(&self) -> Vec<Option<f64>> {
+        self.problem.initial_state()
+    }
+    fn final_state(&self) -> Vec<Option<f64>> {
+        self.problem.final_state()
+    }
+    fn objective_tf_weight(&self) -> f64 {
+        self.problem.objective_tf_weight()
+    }
+    fn objective_state_weights(&self) -> Vec<f64> {
+        self.problem.objective_state_weights()
+    }
+    fn state_scale(&self) -> Vec<f64> {
+        self.problem.state_scale()
+    }
+    fn control_scale(&self) -> Vec<f64> {
+        self.problem.control_scale()
+    }
+    fn time_scale(&self) -> f64 {
+        self.problem.time_scale()
+    }
+}

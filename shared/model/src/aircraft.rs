@@ -113,6 +113,33 @@ impl Aircraft {
             u[1],
         ]
     }
+
+    /// Radius (m) of the tightest level turn at altitude `h_m`: over the speed range, the
+    /// load factor n that both the lift at α_max (with thrust's normal share) and the roll
+    /// limit allow, and the radius V²/(g√(n²−1)). An instantaneous figure (drag is not
+    /// balanced), so a lower bound of what the aircraft can turn on there; with the default
+    /// aircraft 2.3 km at 2 km altitude, 3.0 km at 4.5 km (stage 1's r_h), 4.5 km at 8 km.
+    pub fn min_turn_radius_m(&self, h_m: f64) -> f64 {
+        let rho = air_density(h_m);
+        let cl = self.cl0 + self.cl_alpha * self.alpha_max_rad;
+        let weight = self.mass_kg * self.gravity_mps2;
+        let thrust_normal = self.thrust_max_n * rho / RHO0_KGPM3 * self.alpha_max_rad.sin();
+        let n_roll = 1.0 / self.roll_max_rad.cos();
+        const STEPS: usize = 200;
+        (0..=STEPS)
+            .map(|k| {
+                let v = self.speed_min_mps
+                    + (self.speed_max_mps - self.speed_min_mps) * k as f64 / STEPS as f64;
+                let n = ((0.5 * rho * v * v * self.wing_area_m2 * cl + thrust_normal) / weight)
+                    .min(n_roll);
+                if n <= 1.0 {
+                    f64::INFINITY
+                } else {
+                    v * v / (self.gravity_mps2 * (n * n - 1.0).sqrt())
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
 }
 
 /// Per-type overrides in a mission file: every field optional, units in the name, angles
@@ -299,4 +326,31 @@ pub fn aircraft_problems(a: &Aircraft) -> Vec<(&'static str, String)> {
         p.push(("roll_max_deg", "must be below 90".to_string()));
     }
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tightest turn is at the corner speed, where lift at α_max reaches the roll
+    /// limit's load factor: V*² = 2(n·W − T sin α_max)/(ρ S C_L(α_max)), r = V*²/(g√(n²−1)).
+    #[test]
+    fn min_turn_radius_is_the_corner_speed_turn() {
+        let ac = Aircraft::default();
+        for h in [2000.0, 4500.0, 7000.0] {
+            let rho = air_density(h);
+            let n: f64 = 1.0 / ac.roll_max_rad.cos();
+            let w = ac.mass_kg * ac.gravity_mps2;
+            let tn = ac.thrust_max_n * rho / RHO0_KGPM3 * ac.alpha_max_rad.sin();
+            let cl = ac.cl0 + ac.cl_alpha * ac.alpha_max_rad;
+            let v2 = 2.0 * (n * w - tn) / (rho * ac.wing_area_m2 * cl);
+            assert!(v2.sqrt() > ac.speed_min_mps && v2.sqrt() < ac.speed_max_mps);
+            let corner = v2 / (ac.gravity_mps2 * (n * n - 1.0).sqrt());
+            let r = ac.min_turn_radius_m(h);
+            assert!(r >= corner * (1.0 - 1e-9) && r < corner * 1.01, "h {h}: {r} vs {corner}");
+        }
+        // Thinner air, wider turns.
+        assert!(ac.min_turn_radius_m(8000.0) > ac.min_turn_radius_m(4000.0));
+        assert!(ac.min_turn_radius_m(2000.0) < ac.min_turn_radius_m(4500.0));
+    }
 }

@@ -14,6 +14,10 @@ use uavmp_model::{Aircraft, Obstacle, StateRad};
 /// Extra clearance (m) given to the keep-out discs the spline is planned around.
 pub const SPLINE_MARGIN_M: f64 = 30.0;
 
+/// A Dubins path shorter than this (m) is taken as "back to the same pose" and flown as one
+/// whole turn.
+pub const LOOP_BACK_BELOW_M: f64 = 1.0;
+
 /// A planned edge path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedPath {
@@ -51,9 +55,22 @@ pub fn plan(
     let r_h = aircraft.r_h_m;
     let build =
         |h: HorizontalPath| Path3::build(h, from, to, aircraft.r_v_m, aircraft.pitch_max_rad);
+    // Back to the same point on the same course (a change of speed alone): the words of no
+    // length fly one whole turn instead, the loop such a leg needs.
+    let loop_back = |h: HorizontalPath| {
+        if h.length() < LOOP_BACK_BELOW_M {
+            h.with_extra_turns(1, true)
+        } else {
+            Some(h)
+        }
+    };
     let mut dubins_paths: Vec<(Word, Path3)> = dubins::all_paths(&p0, &p1, r_h)
         .iter()
-        .filter_map(|d| build(HorizontalPath::from_dubins(d)).map(|p| (d.word, p)))
+        .filter_map(|d| {
+            loop_back(HorizontalPath::from_dubins(d))
+                .and_then(build)
+                .map(|p| (d.word, p))
+        })
         .collect();
     dubins_paths.sort_by(|a, b| a.1.length_3d().total_cmp(&b.1.length_3d()));
     let mut best: Option<PlannedPath> = None;

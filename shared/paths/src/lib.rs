@@ -15,4 +15,5 @@ pub mod vertical;
 pub use cbc::{NoPath, PlannedPath, plan};
 pub mod graph;
 pub mod guess;
+pub mod hard;
 pub use graph::{Edge, EdgeRecord, EdgeSpec, Node, edge_specs, mission_graph};

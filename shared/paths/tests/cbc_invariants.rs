@@ -290,3 +290,61 @@ fn random_legs_of_every_class_are_of_that_class() {
         );
     }
 }
+
+#[test]
+fn hard_legs_of_every_kind_are_of_that_kind() {
+    use uavmp_paths::hard::{HardKind, hard_legs};
+    let ac = Aircraft::default();
+    for kind in HardKind::ALL {
+        let legs = hard_legs(kind, 8, 42, &ac);
+        assert_eq!(legs.len(), 8, "{}", kind.name());
+        for l in &legs {
+            let chord = (l.to.x - l.from.x).hypot(l.to.y - l.from.y);
+            let dh = (l.to.h - l.from.h).abs();
+            for s in [&l.from, &l.to] {
+                assert!(s.h >= ac.h_min_m && s.h <= ac.h_max_m, "{}", kind.name());
+                assert!(s.v >= ac.speed_min_mps && s.v <= ac.speed_max_mps);
+            }
+            match kind {
+                HardKind::Short => assert!((300.0..10_000.0).contains(&chord) && dh <= 500.0),
+                HardKind::Climb => assert!((10_000.0..40_000.0).contains(&chord) && dh >= 3000.0),
+                HardKind::Helix => {
+                    let d = chord.hypot(dh);
+                    assert!((1000.0..5000.0).contains(&chord) && dh >= 3000.0);
+                    assert!(l.cbc.as_ref().unwrap().length_m() >= 2.0 * d);
+                }
+                HardKind::NearDome => {
+                    let gap = l.obstacles[0].clearance([l.to.x, l.to.y, l.to.h]);
+                    assert!((100.0..1500.0 + 1e-6).contains(&gap), "end {gap} m from the dome");
+                    assert!(l.obstacles[0].clearance([l.from.x, l.from.y, l.from.h]) >= 1000.0);
+                }
+                HardKind::Loop => {
+                    assert!(chord == 0.0 && dh == 0.0);
+                    assert!(l.from != l.to);
+                }
+            }
+            if let Some(p) = &l.cbc {
+                check_invariants(p, &l.from, &l.to, &l.obstacles, &ac).unwrap();
+            }
+        }
+        let again = hard_legs(kind, 8, 42, &ac);
+        assert!(
+            legs.iter()
+                .zip(&again)
+                .all(|(a, b)| a.from == b.from && a.to == b.to)
+        );
+    }
+}
+
+/// Back to the same point on the same course at another speed: one whole turn of r_h.
+#[test]
+fn a_change_of_speed_alone_flies_one_whole_turn() {
+    let ac = Aircraft::default();
+    let from = state(1000.0, -2000.0, 4000.0, 37.0, 0.0);
+    let mut to = from;
+    to.v = 200.0;
+    let p = plan(&from, &to, &[], &ac).unwrap();
+    let circle = std::f64::consts::TAU * ac.r_h_m;
+    assert!((p.length_m() - circle).abs() < 1e-6 * circle, "{} m", p.length_m());
+    check_invariants(&p, &from, &to, &[], &ac).unwrap();
+}

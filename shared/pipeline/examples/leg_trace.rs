@@ -1,7 +1,8 @@
 //! SQP trace of one leg from one initial guess, for profiling stage 3:
 //! `cargo run --release -p uavmp-pipeline --example leg_trace -- LEG GUESS` (LEG = 0..7, the
 //! article's legs in the order of `uavmp plan`, or CLASS:K, leg K of a class of the random
-//! study, e.g. BAWO:75; GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
+//! study, e.g. BAWO:75, or of a kind of the hard-leg study, e.g. LOOP:4 (its leg id is the
+//! kind's index × legs per kind + K); GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
 //! totals. `--coarse h` (after LEG GUESS) sets the coarse-start interval (s; 0: no coarse start),
 //! `--sqp` solves by the SQP alone,
 //! `RUST_LOG=uavmp_gpm=trace` also traces the warm-started active-set QPs.
@@ -11,6 +12,7 @@ use uavmp_model::Aircraft;
 use uavmp_model::{PAPER_MISSION_JSON, parse_mission};
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::GuessKind;
+use uavmp_paths::hard::{HardKind, hard_legs};
 use uavmp_paths::mission_graph;
 use uavmp_pipeline::assignment::{CostTable, assign};
 use uavmp_pipeline::legs::{LegOutput, solve_leg_from};
@@ -47,20 +49,39 @@ fn main() {
     let ac = Aircraft::default();
     // CLASS:K — the random study's leg K of that class (seed 1, as `uavmp experiment random`).
     if let Some((class, k)) = which.split_once(':') {
-        let class = LegClass::ALL
-            .into_iter()
-            .find(|c| c.name().eq_ignore_ascii_case(class));
-        let (Some(class), Ok(k)) = (class, k.parse::<usize>()) else {
-            eprintln!("{which}: expected CLASS:K with CLASS one of BANO OONO TONO BAWO OOWO TOWO");
+        let Ok(k) = k.parse::<usize>() else {
+            eprintln!("{which}: K is not a number");
             std::process::exit(2);
         };
-        let Some(leg) = random_legs(class, k + 1, 1, &ac).pop() else {
-            eprintln!("{which}: the class gave fewer than {} legs", k + 1);
+        let random = LegClass::ALL
+            .into_iter()
+            .find(|c| c.name().eq_ignore_ascii_case(class))
+            .and_then(|c| random_legs(c, k + 1, 1, &ac).pop())
+            .map(|l| (l.from, l.to, l.obstacles));
+        let hard = || {
+            HardKind::ALL
+                .into_iter()
+                .find(|c| c.name().eq_ignore_ascii_case(class))
+                .and_then(|c| hard_legs(c, k + 1, 1, &ac).pop())
+                .map(|l| (l.from, l.to, l.obstacles))
+        };
+        let Some((from, to, obstacles)) = random.or_else(hard) else {
+            eprintln!(
+                "{which}: expected CLASS:K with CLASS one of BANO OONO TONO BAWO OOWO TOWO SHORT CLIMB HELIX DOME LOOP"
+            );
             std::process::exit(2);
         };
         // The CBC path planned afresh (None), as the study does.
-        let run = solve_leg_from(kind, &leg.from, &leg.to, &leg.obstacles, &ac, None, &opts)
-            .expect("guess");
+        let mut gac = ac;
+        if let Some(r) = args
+            .iter()
+            .position(|a| a == "--guess-radius")
+            .and_then(|i| args.get(i + 1)?.parse::<f64>().ok())
+        {
+            gac.r_h_m = r;
+        }
+        let guess = uavmp_paths::guess::build(kind, &from, &to, &obstacles, &gac, None).expect("guess");
+        let run = uavmp_pipeline::legs::solve_leg_with(guess, &from, &to, &obstacles, &ac, &opts);
         report(which, kind, &run.output());
         return;
     }

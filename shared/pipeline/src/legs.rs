@@ -154,6 +154,10 @@ pub struct LegOutput {
     /// Duration of the initial guess and length of the path it follows.
     pub guess_duration_s: f64,
     pub guess_length_m: f64,
+    /// Present when the leg did not converge from stage 1's CBC path and its guess was
+    /// planned again with wider turns: their radius (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guess_turn_radius_m: Option<f64>,
     pub mesh: String,
     pub state_names: [&'static str; 8],
     pub control_names: [&'static str; 3],
@@ -188,6 +192,9 @@ pub struct LegRun {
     pub guess: TimedGuess,
     pub solution: LegSolution,
     pub solve_ms: f64,
+    /// The turn radius (m) the CBC path of `guess` was planned on again when the leg did not
+    /// converge from stage 1's (`WIDER_TURNS`); None when it started from stage 1's.
+    pub guess_turn_radius_m: Option<f64>,
 }
 
 /// Solves one leg from the guess of `kind` (the CBC path `cbc` is reused for CI/CR when given).
@@ -204,8 +211,17 @@ pub fn solve_leg_from(
     Ok(solve_leg_with(guess, from, to, obstacles, aircraft, opts))
 }
 
+/// Where a leg from a CBC guess (CI, CR) does not converge, its CBC path is planned again
+/// with turns this many times wider than the tightest the aircraft can fly at the higher
+/// end's altitude (`Aircraft::min_turn_radius_m`, at least stage 1's r_h), in this order, and
+/// solved from each until one converges. Stage 1's r_h = 3 km is at or below that tightest
+/// turn from 4.5 km altitude up, so on short legs, where the turns are the leg, its path is
+/// one the aircraft cannot fly, and the solver's t_f collapses without reaching a feasible
+/// point (docs/benchmarks.md "Hard legs"). The edge costs keep r_h.
+pub const WIDER_TURNS: [f64; 2] = [1.4, 2.0];
+
 /// Solves one leg from a guess already built; `solve_ms` times the GPM solve with its
-/// verification and any mesh refinement (not the guess).
+/// verification, any mesh refinement and any re-planned guess (not the first guess).
 pub fn solve_leg_with(
     guess: TimedGuess,
     from: &StateRad,
@@ -216,11 +232,43 @@ pub fn solve_leg_with(
 ) -> LegRun {
     let t0 = Instant::now();
     let solution = solve_leg(aircraft, from, to, obstacles, &to_gpm_guess(&guess), opts);
-    LegRun {
+    let mut run = LegRun {
         guess,
         solution,
-        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        solve_ms: 0.0,
+        guess_turn_radius_m: None,
+    };
+    if !run.solution.is_converged() && matches!(run.guess.kind, GuessKind::Ci | GuessKind::Cr) {
+        let tightest = aircraft
+            .min_turn_radius_m(from.h.max(to.h))
+            .max(aircraft.r_h_m);
+        for factor in WIDER_TURNS {
+            let wide = Aircraft {
+                r_h_m: factor * tightest,
+                ..*aircraft
+            };
+            let Ok(g) = build(run.guess.kind, from, to, obstacles, &wide, None) else {
+                continue;
+            };
+            let s = solve_leg(aircraft, from, to, obstacles, &to_gpm_guess(&g), opts);
+            tracing::debug!(
+                "guess re-planned with {:.0}-m turns: {}",
+                wide.r_h_m,
+                s.status().0
+            );
+            if s.is_converged() {
+                run = LegRun {
+                    guess: g,
+                    solution: s,
+                    solve_ms: 0.0,
+                    guess_turn_radius_m: Some(wide.r_h_m),
+                };
+                break;
+            }
+        }
     }
+    run.solve_ms = t0.elapsed().as_secs_f64() * 1e3;
+    run
 }
 
 impl LegRun {
@@ -250,6 +298,7 @@ impl LegRun {
             initial_guess: self.guess.kind.name(),
             guess_duration_s: self.guess.duration_s(),
             guess_length_m: self.guess.length_m,
+            guess_turn_radius_m: self.guess_turn_radius_m,
             mesh: format!(
                 "{} intervals × {} LG points",
                 s.gpm.intervals.len(),

@@ -85,14 +85,35 @@ impl LegOptions {
         let Some(o) = &self.interior_point else {
             return solve(leg, mesh, guess, s);
         };
-        let ipm = crate::ipm::solve_ipm(leg, mesh, guess, s, o);
+        let mut ipm = crate::ipm::solve_ipm(leg, mesh, guess, s, o);
         if ipm.status.is_converged() {
             return ipm;
         }
+        // Feasibility first: at the guess's duration, then free from there. On short legs
+        // with sharp turns the free t_f shrinks in the first iterations faster than the
+        // trajectory becomes feasible and the line search stalls (docs/benchmarks.md
+        // "Hard legs").
+        let fixed = crate::problem::FixedDuration {
+            problem: leg,
+            t_f: guess.t[guess.t.len() - 1] - guess.t[0],
+        };
+        let feasible = crate::ipm::solve_ipm(&fixed, mesh, guess, s, o);
         tracing::debug!(
-            "interior point did not converge ({:?}); SQP instead",
-            ipm.status
+            "interior point did not converge ({:?}); at the guess's duration t_f = {:.2} s: {:?}",
+            ipm.status,
+            fixed.t_f,
+            feasible.status
         );
+        ipm.stats.absorb(&feasible.stats);
+        if feasible.status.is_converged() {
+            let mut free = crate::ipm::solve_ipm(leg, mesh, &own_guess(&feasible), s, o);
+            free.stats.absorb(&ipm.stats);
+            if free.status.is_converged() {
+                return free;
+            }
+            ipm = free;
+        }
+        tracing::debug!("interior point did not converge ({:?}); SQP instead", ipm.status);
         let mut sqp = solve(leg, mesh, guess, s);
         sqp.stats.absorb(&ipm.stats);
         sqp
