@@ -36,10 +36,10 @@ use uavmp_gpm::{
     straight_line_guess,
 };
 use uavmp_model::{Aircraft, Obstacle, StateRad};
-use uavmp_pipeline::legs::solve_leg_from;
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::GuessKind;
 use uavmp_paths::hard::{HardKind, hard_legs};
+use uavmp_pipeline::legs::solve_leg_from;
 
 /// The CasADi release installed into the venv (its PyPI wheel ships the FATROP and IPOPT
 /// plugins; the bench checks both before it starts).
@@ -270,70 +270,67 @@ fn start_of(spec: &LegSpec, guess: uavmp_gpm::InitialGuess) -> Start {
     }
 }
 
+/// A leg of a class (its name "CLASS:K") between two states, default aircraft.
+fn seeded_leg(
+    class: &str,
+    k: usize,
+    from: StateRad,
+    to: StateRad,
+    obstacles: Vec<Obstacle>,
+) -> Leg {
+    let spec = LegSpec {
+        name: format!("{class}:{k}"),
+        aircraft: Aircraft::default(),
+        start: from,
+        end: to,
+        obstacles,
+    };
+    Leg {
+        name: spec.name.clone(),
+        class: class.into(),
+        starts: starts_of(&spec),
+        spec,
+    }
+}
+
+fn named_leg(spec: LegSpec, class: &str) -> Leg {
+    Leg {
+        name: spec.name.clone(),
+        class: class.into(),
+        starts: starts_of(&spec),
+        spec,
+    }
+}
+
 fn legs_of(a: &Args) -> Vec<Leg> {
     let mut out = Vec::new();
+    let ac = Aircraft::default();
     if a.legs == "hard" {
-        for spec in uavmp_gpm::hard_legs() {
-            out.push(Leg {
-                name: spec.name.clone(),
-                class: "hard".into(),
-                starts: starts_of(&spec),
-                spec,
-            });
-        }
-        let ac = Aircraft::default();
+        out.extend(
+            uavmp_gpm::hard_legs()
+                .into_iter()
+                .map(|s| named_leg(s, "hard")),
+        );
         for kind in HardKind::ALL {
             for (k, l) in hard_legs(kind, a.hard_per_kind, a.seed, &ac)
                 .into_iter()
                 .enumerate()
             {
-                let spec = LegSpec {
-                    name: format!("{}:{k}", kind.name()),
-                    aircraft: ac,
-                    start: l.from,
-                    end: l.to,
-                    obstacles: l.obstacles,
-                };
-                out.push(Leg {
-                    name: spec.name.clone(),
-                    class: kind.name().into(),
-                    starts: starts_of(&spec),
-                    spec,
-                });
+                out.push(seeded_leg(kind.name(), k, l.from, l.to, l.obstacles));
             }
         }
         return out;
     }
     if a.legs != "random" {
-        for spec in article_legs() {
-            out.push(Leg {
-                name: spec.name.clone(),
-                class: "paper".into(),
-                starts: starts_of(&spec),
-                spec,
-            });
-        }
+        out.extend(article_legs().into_iter().map(|s| named_leg(s, "paper")));
     }
     if a.legs != "article" {
-        let ac = Aircraft::default();
         for class in LegClass::ALL {
             for (k, l) in random_legs(class, a.per_class, a.seed, &ac)
                 .into_iter()
                 .enumerate()
             {
-                let spec = LegSpec {
-                    name: format!("{}:{k}", class.name()),
-                    aircraft: ac,
-                    start: l.from,
-                    end: l.to,
-                    obstacles: l.obstacles,
-                };
-                out.push(Leg {
-                    name: spec.name.clone(),
-                    class: class.name().into(),
-                    starts: starts_of(&spec),
-                    spec,
-                });
+                out.push(seeded_leg(class.name(), k, l.from, l.to, l.obstacles));
             }
         }
     }
@@ -737,8 +734,17 @@ fn main() {
                     run.solution
                 }
                 Err(e) => {
-                    eprintln!("peer: {} has no CBC path ({}); from SI instead", l.name, e.reason);
-                    solve_leg_si(&l.spec.aircraft, &l.spec.start, &l.spec.end, &l.spec.obstacles, &opts)
+                    eprintln!(
+                        "peer: {} has no CBC path ({}); from SI instead",
+                        l.name, e.reason
+                    );
+                    solve_leg_si(
+                        &l.spec.aircraft,
+                        &l.spec.start,
+                        &l.spec.end,
+                        &l.spec.obstacles,
+                        &opts,
+                    )
                 }
             }
         } else {

@@ -73,7 +73,11 @@ pub fn run_hard(
         run_study(out, &config, &legs, &opts.guesses, &ac, progress)?;
     let samples = read_samples(&samples_file)?;
     let mut files = vec![config_file, samples_file];
-    files.extend(write_tables(out, &samples, &HardKind::ALL.map(HardKind::name))?);
+    files.extend(write_tables(
+        out,
+        &samples,
+        &HardKind::ALL.map(HardKind::name),
+    )?);
 
     // Status counts per kind and guess.
     let mut counts: BTreeMap<(usize, String, String), usize> = BTreeMap::new();

@@ -347,7 +347,10 @@ mod tests {
             assert!(v2.sqrt() > ac.speed_min_mps && v2.sqrt() < ac.speed_max_mps);
             let corner = v2 / (ac.gravity_mps2 * (n * n - 1.0).sqrt());
             let r = ac.min_turn_radius_m(h);
-            assert!(r >= corner * (1.0 - 1e-9) && r < corner * 1.01, "h {h}: {r} vs {corner}");
+            assert!(
+                r >= corner * (1.0 - 1e-9) && r < corner * 1.01,
+                "h {h}: {r} vs {corner}"
+            );
         }
         // Thinner air, wider turns.
         assert!(ac.min_turn_radius_m(8000.0) > ac.min_turn_radius_m(4000.0));

@@ -104,9 +104,15 @@ fn draw(kind: HardKind, rng: &mut ChaCha8Rng, ac: &Aircraft) -> Option<HardLeg> 
         }
         HardKind::Climb | HardKind::Helix => {
             let (d, dh) = if kind == HardKind::Climb {
-                (rng.random_range(10_000.0..40_000.0), rng.random_range(3000.0..8000.0))
+                (
+                    rng.random_range(10_000.0..40_000.0),
+                    rng.random_range(3000.0..8000.0),
+                )
             } else {
-                (rng.random_range(1000.0..5000.0), rng.random_range(3000.0..8000.0))
+                (
+                    rng.random_range(1000.0..5000.0),
+                    rng.random_range(3000.0..8000.0),
+                )
             };
             if dh > hi - lo - 200.0 {
                 return None;
@@ -124,7 +130,10 @@ fn draw(kind: HardKind, rng: &mut ChaCha8Rng, ac: &Aircraft) -> Option<HardLeg> 
                 (course(rng), course(rng))
             } else {
                 let off = 5f64.to_radians();
-                (b + rng.random_range(-off..off), b + rng.random_range(-off..off))
+                (
+                    b + rng.random_range(-off..off),
+                    b + rng.random_range(-off..off),
+                )
             };
             (
                 state(0.0, 0.0, h0, speed(rng), c0),
@@ -156,7 +165,13 @@ fn draw(kind: HardKind, rng: &mut ChaCha8Rng, ac: &Aircraft) -> Option<HardLeg> 
             (from, to)
         }
         HardKind::Loop => {
-            let from = state(0.0, 0.0, rng.random_range(3000.0..8000.0), speed(rng), course(rng));
+            let from = state(
+                0.0,
+                0.0,
+                rng.random_range(3000.0..8000.0),
+                speed(rng),
+                course(rng),
+            );
             let mut to = from;
             let (turn, slow) = match rng.random_range(0..3) {
                 0 => (true, false),
@@ -183,7 +198,8 @@ fn draw(kind: HardKind, rng: &mut ChaCha8Rng, ac: &Aircraft) -> Option<HardLeg> 
     };
     let cbc = plan(&from, &to, &obstacles, ac).ok();
     if kind == HardKind::Helix {
-        let d = ((to.x - from.x).powi(2) + (to.y - from.y).powi(2) + (to.h - from.h).powi(2)).sqrt();
+        let d =
+            ((to.x - from.x).powi(2) + (to.y - from.y).powi(2) + (to.h - from.h).powi(2)).sqrt();
         if cbc.as_ref().is_none_or(|p| p.length_m() < 2.0 * d) {
             return None;
         }

@@ -315,7 +315,10 @@ fn hard_legs_of_every_kind_are_of_that_kind() {
                 }
                 HardKind::NearDome => {
                     let gap = l.obstacles[0].clearance([l.to.x, l.to.y, l.to.h]);
-                    assert!((100.0..1500.0 + 1e-6).contains(&gap), "end {gap} m from the dome");
+                    assert!(
+                        (100.0..1500.0 + 1e-6).contains(&gap),
+                        "end {gap} m from the dome"
+                    );
                     assert!(l.obstacles[0].clearance([l.from.x, l.from.y, l.from.h]) >= 1000.0);
                 }
                 HardKind::Loop => {
@@ -345,6 +348,10 @@ fn a_change_of_speed_alone_flies_one_whole_turn() {
     to.v = 200.0;
     let p = plan(&from, &to, &[], &ac).unwrap();
     let circle = std::f64::consts::TAU * ac.r_h_m;
-    assert!((p.length_m() - circle).abs() < 1e-6 * circle, "{} m", p.length_m());
+    assert!(
+        (p.length_m() - circle).abs() < 1e-6 * circle,
+        "{} m",
+        p.length_m()
+    );
     check_invariants(&p, &from, &to, &[], &ac).unwrap();
 }

@@ -80,7 +80,8 @@ fn main() {
         {
             gac.r_h_m = r;
         }
-        let guess = uavmp_paths::guess::build(kind, &from, &to, &obstacles, &gac, None).expect("guess");
+        let guess =
+            uavmp_paths::guess::build(kind, &from, &to, &obstacles, &gac, None).expect("guess");
         let run = uavmp_pipeline::legs::solve_leg_with(guess, &from, &to, &obstacles, &ac, &opts);
         report(which, kind, &run.output());
         return;

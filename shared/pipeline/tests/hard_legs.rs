@@ -57,7 +57,9 @@ fn seeded_hard_legs_that_failed_converge_to_the_peer_optimum() {
         (HardKind::NearDome, 8, 102.685128),
         (HardKind::Loop, 4, 140.709923),
     ] {
-        let leg = seeded_hard_legs(kind, k + 1, 1, &ac).pop().expect("a seeded leg");
+        let leg = seeded_hard_legs(kind, k + 1, 1, &ac)
+            .pop()
+            .expect("a seeded leg");
         let run = solve_leg_from(
             GuessKind::Ci,
             &leg.from,

@@ -113,7 +113,10 @@ impl LegOptions {
             }
             ipm = free;
         }
-        tracing::debug!("interior point did not converge ({:?}); SQP instead", ipm.status);
+        tracing::debug!(
+            "interior point did not converge ({:?}); SQP instead",
+            ipm.status
+        );
         let mut sqp = solve(leg, mesh, guess, s);
         sqp.stats.absorb(&ipm.stats);
         sqp
