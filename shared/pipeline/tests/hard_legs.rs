@@ -5,7 +5,7 @@
 //! IPOPT 85.5625 s; a 4000-m climb with a turn-back within 1.5 km, IPOPT 128.998 s. And seeded
 //! legs of `uavmp experiment hard` on which the solver failed before their guesses were
 //! planned again with wider turns or a loop, with IPOPT's optima from `-- --legs hard
-//! --guess ci --hard-per-kind 10` (2026-12-17, 08:55 UTC, IPOPT started from the guess ours
+//! --guess ci --hard-per-kind 10` (2026-12-17, 08:18 UTC, IPOPT started from the guess ours
 //! converged from).
 
 use uavmp_gpm::{LegOptions, hard_legs};
