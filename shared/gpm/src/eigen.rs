@@ -1,63 +1,19 @@
-//! Symmetric eigen-decomposition of the small per-node Hessian blocks (cyclic Jacobi, Golub &
-//! Van Loan §8.5) and their projection onto the positive semidefinite cone (docs/prototype-notes.md).
+//! The projection of the small per-node Hessian blocks of the SQP onto the positive
+//! semidefinite cone (docs/prototype-notes.md), by nalgebra's symmetric eigen-decomposition
+//! (decision 0025: faster than the cyclic Jacobi it replaced).
+
+use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Eigenvalues and eigenvectors (columns of `v`, row-major n×n) of a symmetric matrix.
 pub fn symmetric_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut a = a.to_vec();
+    let e = SymmetricEigen::new(DMatrix::from_row_slice(n, n, a));
     let mut v = vec![0.0; n * n];
     for i in 0..n {
-        v[i * n + i] = 1.0;
-    }
-    let norm: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-    if norm == 0.0 {
-        return (vec![0.0; n], v);
-    }
-    for _sweep in 0..60 {
-        let mut off = 0.0;
-        for p in 0..n {
-            for q in p + 1..n {
-                off += a[p * n + q] * a[p * n + q];
-            }
-        }
-        if off.sqrt() <= 1e-15 * norm {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq.abs() <= 1e-300 {
-                    continue;
-                }
-                let app = a[p * n + p];
-                let aqq = a[q * n + q];
-                // Rotation angle that zeroes a[p][q], in the stable tangent form.
-                let theta = (aqq - app) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let akp = a[k * n + p];
-                    let akq = a[k * n + q];
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let apk = a[p * n + k];
-                    let aqk = a[q * n + k];
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let vkp = v[k * n + p];
-                    let vkq = v[k * n + q];
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
-            }
+        for k in 0..n {
+            v[i * n + k] = e.eigenvectors[(i, k)];
         }
     }
-    ((0..n).map(|i| a[i * n + i]).collect(), v)
+    (e.eigenvalues.iter().copied().collect(), v)
 }
 
 /// Replaces the symmetric block `a` (row-major n×n) by V·max(Λ, clip·max|Λ|)·Vᵀ: negative
@@ -69,26 +25,24 @@ pub fn clip_to_psd(a: &mut [f64], n: usize, clip_rel: f64) {
 /// As [`clip_to_psd`], or with `mirror` negative eigenvalues replaced by their magnitude
 /// (keeps curvature in directions of negative curvature: steps there stay bounded).
 pub fn project_psd(a: &mut [f64], n: usize, clip_rel: f64, mirror: bool) {
-    let (lam, v) = symmetric_eigen(a, n);
-    let lmax = lam.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+    let e = SymmetricEigen::new(DMatrix::from_row_slice(n, n, a));
+    let lmax = e.eigenvalues.iter().fold(0.0f64, |m, l| m.max(l.abs()));
     if lmax == 0.0 {
         return;
     }
     let floor = clip_rel * lmax;
-    if lam.iter().all(|&l| l >= floor) {
+    if e.eigenvalues.iter().all(|&l| l >= floor) {
         return;
     }
-    let lc: Vec<f64> = lam
+    let lc: Vec<f64> = e
+        .eigenvalues
         .iter()
         .map(|&l| if mirror { l.abs() } else { l }.max(floor))
         .collect();
+    let v = &e.eigenvectors;
     for i in 0..n {
         for j in 0..n {
-            let mut s = 0.0;
-            for k in 0..n {
-                s += v[i * n + k] * lc[k] * v[j * n + k];
-            }
-            a[i * n + j] = s;
+            a[i * n + j] = (0..n).map(|k| v[(i, k)] * lc[k] * v[(j, k)]).sum();
         }
     }
 }
