@@ -1,9 +1,12 @@
-//! The interior-point method's Newton system: the symmetric KKT matrix
-//! [W + Σ_z + δ_w I, A_eqᵀ, A_inᵀ; A_eq, −δ_c I, 0; A_in, 0, −Σ⁻¹], factorised by sparse
-//! LDLᵀ (QDLDL, no pivoting) whose pattern is fixed for a solve, so that the fill-reducing
-//! ordering and the symbolic factorisation are made once and each iteration only
-//! refactorises. The inertia read from D must be (n, m, 0); otherwise δ_w grows (and δ_c
-//! appears) until it is, as in IPOPT.
+//! The interior-point method's Newton system. The full system is
+//! [W + Σ_z + δ_w I, A_eqᵀ, A_inᵀ; A_eq, −δ_c I, 0; A_in, 0, −Σ⁻¹]; the inequality rows are
+//! condensed out of it (their multiplier steps are Σ(A_in Δz − r_in)), so what is factorised
+//! is [W + Σ_z + A_inᵀ Σ A_in + δ_w I, A_eqᵀ; A_eq, −δ_c I] — the inequality rows (the
+//! polynomials' bounds between the nodes, the domes) only add to the interval blocks the
+//! defects already couple. Sparse LDLᵀ (QDLDL, no pivoting) on a pattern fixed for a solve,
+//! so that the fill-reducing ordering and the symbolic factorisation are made once and each
+//! iteration only refactorises. The inertia read from D must be (n, m_eq, 0); otherwise δ_w
+//! grows (and δ_c appears) until it is, as in IPOPT.
 
 use crate::sqp::qp::{Pattern, Triplets};
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
@@ -12,6 +15,9 @@ pub(super) struct Kkt {
     n: usize,
     m_eq: usize,
     m_in: usize,
+    /// Per inequality row, the indices of its entries in A's triplets (A's order is fixed
+    /// for a solve).
+    in_rows: Vec<Vec<usize>>,
     pattern: Pattern,
     factor: Option<QDLDLFactorisation<f64>>,
     /// Every slot of the matrix's nonzeros, for `update_values`.
@@ -22,36 +28,31 @@ pub(super) struct Kkt {
 
 impl Kkt {
     pub(super) fn new(n: usize, m_eq: usize, m_in: usize, w: &Triplets, a: &Triplets) -> Kkt {
-        let t = Self::triplets(
-            n,
-            m_eq,
-            m_in,
-            w,
-            a,
-            &vec![0.0; n],
-            &vec![1.0; m_in],
-            0.0,
-            0.0,
-        );
-        let pattern = Pattern::new(&t, n + m_eq + m_in);
-        let nnz = pattern.values(&t).len();
-        Kkt {
-            n,
-            m_eq,
-            m_in,
-            pattern,
-            factor: None,
-            slots: (0..nnz).collect(),
-            factorisations: 0,
+        let mut in_rows = vec![Vec::new(); m_in];
+        for (k, &r) in a.r.iter().enumerate() {
+            if r >= m_eq {
+                in_rows[r - m_eq].push(k);
+            }
         }
+        let mut kkt = Kkt {
+            n,
+            m_eq,
+            m_in,
+            in_rows,
+            pattern: Pattern::new(&Triplets::default(), 0),
+            factor: None,
+            slots: Vec::new(),
+            factorisations: 0,
+        };
+        let t = kkt.triplets(w, a, &vec![0.0; n], &vec![1.0; m_in], 0.0, 0.0);
+        kkt.pattern = Pattern::new(&t, n + m_eq);
+        kkt.slots = (0..kkt.pattern.values(&t).len()).collect();
+        kkt
     }
 
-    /// The upper triangle as triplets, always in the same order.
-    #[allow(clippy::too_many_arguments)]
+    /// The condensed matrix's upper triangle as triplets, always in the same order.
     fn triplets(
-        n: usize,
-        m_eq: usize,
-        m_in: usize,
+        &self,
         w: &Triplets,
         a: &Triplets,
         sigma_z: &[f64],
@@ -59,6 +60,7 @@ impl Kkt {
         dw: f64,
         dc: f64,
     ) -> Triplets {
+        let (n, m_eq) = (self.n, self.m_eq);
         let mut t = Triplets::default();
         for ((&r, &c), &v) in w.r.iter().zip(&w.c).zip(&w.v) {
             t.push(r, c, v);
@@ -66,22 +68,78 @@ impl Kkt {
         for (v, s) in sigma_z.iter().enumerate() {
             t.push(v, v, s + dw);
         }
+        // A_inᵀ Σ A_in, row by row.
+        for (i, row) in self.in_rows.iter().enumerate() {
+            let s = 1.0 / inv_sigma[i];
+            for (p, &j) in row.iter().enumerate() {
+                for &k in &row[p..] {
+                    let (cj, ck) = (a.c[j], a.c[k]);
+                    // Two entries of one column (summed in A) meet twice on the diagonal.
+                    let twice = if j != k && cj == ck { 2.0 } else { 1.0 };
+                    t.push(cj.min(ck), cj.max(ck), twice * s * a.v[j] * a.v[k]);
+                }
+            }
+        }
         for ((&r, &c), &v) in a.r.iter().zip(&a.c).zip(&a.v) {
-            t.push(c, n + r, v);
+            if r < m_eq {
+                t.push(c, n + r, v);
+            }
         }
         for r in 0..m_eq {
             t.push(n + r, n + r, -dc);
         }
-        for i in 0..m_in {
-            t.push(n + m_eq + i, n + m_eq + i, -inv_sigma[i]);
-        }
         t
     }
 
-    /// Solves the Newton system for `rhs`, shifting W by δ_w (starting near the last shift
-    /// that worked) until the inertia is right; the solution and the δ_w used. None when
-    /// no shift up to 1e20 gives the right inertia.
-    #[allow(clippy::too_many_arguments)]
+    /// The condensed matrix's nonzeros in CSC order, written through the pattern's slots in
+    /// the order `triplets` lists them (no triplet list per iteration: building one was a
+    /// quarter of the iteration's time).
+    fn values(
+        &self,
+        w: &Triplets,
+        a: &Triplets,
+        sigma_z: &[f64],
+        inv_sigma: &[f64],
+        dw: f64,
+        dc: f64,
+    ) -> Vec<f64> {
+        let slot = &self.pattern.slot;
+        let mut nz = vec![0.0; self.slots.len()];
+        let mut t = 0;
+        let mut put = |v: f64| {
+            nz[slot[t]] += v;
+            t += 1;
+        };
+        for &v in &w.v {
+            put(v);
+        }
+        for s in sigma_z {
+            put(s + dw);
+        }
+        for (i, row) in self.in_rows.iter().enumerate() {
+            let s = 1.0 / inv_sigma[i];
+            for (p, &j) in row.iter().enumerate() {
+                for &k in &row[p..] {
+                    let twice = if j != k && a.c[j] == a.c[k] { 2.0 } else { 1.0 };
+                    put(twice * s * a.v[j] * a.v[k]);
+                }
+            }
+        }
+        for (&r, &v) in a.r.iter().zip(&a.v) {
+            if r < self.m_eq {
+                put(v);
+            }
+        }
+        for _ in 0..self.m_eq {
+            put(-dc);
+        }
+        nz
+    }
+
+    /// Solves the full Newton system for `rhs` (n + m_eq + m_in) through the condensed one,
+    /// shifting W by δ_w (starting near the last shift that worked) until the inertia is
+    /// right; the solution and the δ_w used. None when no shift up to 1e20 gives the right
+    /// inertia.
     pub(super) fn solve(
         &mut self,
         w: &Triplets,
@@ -92,6 +150,14 @@ impl Kkt {
         dw_last: f64,
     ) -> Option<(Vec<f64>, f64)> {
         let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
+        // r1 + A_inᵀ Σ r3, r2.
+        let mut rc = rhs[..n + m_eq].to_vec();
+        for (i, row) in self.in_rows.iter().enumerate() {
+            let sr = rhs[n + m_eq + i] / inv_sigma[i];
+            for &k in row {
+                rc[a.c[k]] += a.v[k] * sr;
+            }
+        }
         // After an iteration that needed a shift, start from a third of it rather than from
         // none: the Hessian's curvature changes slowly, and the unshifted factorisation
         // that would fail costs as much as the one that succeeds.
@@ -101,26 +167,27 @@ impl Kkt {
             (0.0f64, 0.0f64)
         };
         loop {
-            let t = Self::triplets(n, m_eq, m_in, w, a, sigma_z, inv_sigma, dw, dc);
             self.factorisations += 1;
+            let nz = self
+                .factor
+                .is_some()
+                .then(|| self.values(w, a, sigma_z, inv_sigma, dw, dc));
             let ok = match self.factor.as_mut() {
                 Some(f) => {
-                    f.update_values(&self.slots, &self.pattern.values(&t));
+                    f.update_values(&self.slots, &nz.expect("values for a factorisation"));
                     f.refactor().is_ok()
                 }
                 None => {
+                    let t = self.triplets(w, a, sigma_z, inv_sigma, dw, dc);
                     let settings = QDLDLSettingsBuilder::default()
                         .regularize_enable(false)
                         .build()
                         .expect("valid QDLDL settings");
-                    match QDLDLFactorisation::new(
-                        &self.pattern.csc(n + m_eq + m_in, &t),
-                        Some(settings),
-                    ) {
+                    match QDLDLFactorisation::new(&self.pattern.csc(n + m_eq, &t), Some(settings)) {
                         Ok(f) => {
                             tracing::debug!(
-                                "ipm KKT: dimension {} ({n} variables, {m_eq} equality and {m_in} inequality rows), nnz {} in the upper triangle, {} in L",
-                                n + m_eq + m_in,
+                                "ipm KKT: dimension {} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {} in L",
+                                n + m_eq,
                                 f.nnzA(),
                                 f.nnzL()
                             );
@@ -137,9 +204,15 @@ impl Kkt {
                 && f.positive_inertia() == n
                 && f.D.iter().all(|d| d.is_finite() && *d != 0.0)
             {
-                let mut x = rhs.to_vec();
+                let mut x = rc.clone();
                 f.solve(&mut x);
                 if x.iter().all(|v| v.is_finite()) {
+                    // Δλ = Σ(A_in Δz − r3).
+                    let mut a_dz = vec![0.0; m_in];
+                    for (i, row) in self.in_rows.iter().enumerate() {
+                        a_dz[i] = row.iter().map(|&k| a.v[k] * x[a.c[k]]).sum();
+                    }
+                    x.extend((0..m_in).map(|i| (a_dz[i] - rhs[n + m_eq + i]) / inv_sigma[i]));
                     return Some((x, dw));
                 }
             }
