@@ -709,6 +709,15 @@ fn main() {
 
     // Ours, one leg at a time, nothing else running.
     let mut ours = Vec::new();
+    let from_si = |l: &Leg| {
+        solve_leg_si(
+            &l.spec.aircraft,
+            &l.spec.start,
+            &l.spec.end,
+            &l.spec.obstacles,
+            &opts,
+        )
+    };
     for l in &mut legs {
         let t0 = Instant::now();
         let s = if a.guess == "ci" {
@@ -738,23 +747,11 @@ fn main() {
                         "peer: {} has no CBC path ({}); from SI instead",
                         l.name, e.reason
                     );
-                    solve_leg_si(
-                        &l.spec.aircraft,
-                        &l.spec.start,
-                        &l.spec.end,
-                        &l.spec.obstacles,
-                        &opts,
-                    )
+                    from_si(l)
                 }
             }
         } else {
-            solve_leg_si(
-                &l.spec.aircraft,
-                &l.spec.start,
-                &l.spec.end,
-                &l.spec.obstacles,
-                &opts,
-            )
+            from_si(l)
         };
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         let (status, reason) = s.status();

@@ -50,8 +50,10 @@ impl Kkt {
         kkt
     }
 
-    /// The condensed matrix's upper triangle as triplets, always in the same order.
-    fn triplets(
+    /// Every entry of the condensed matrix's upper triangle, `put(row, column, value)`,
+    /// always in the same order (duplicates are summed by the pattern).
+    #[allow(clippy::too_many_arguments)]
+    fn entries(
         &self,
         w: &Triplets,
         a: &Triplets,
@@ -59,14 +61,14 @@ impl Kkt {
         inv_sigma: &[f64],
         dw: f64,
         dc: f64,
-    ) -> Triplets {
+        mut put: impl FnMut(usize, usize, f64),
+    ) {
         let (n, m_eq) = (self.n, self.m_eq);
-        let mut t = Triplets::default();
         for ((&r, &c), &v) in w.r.iter().zip(&w.c).zip(&w.v) {
-            t.push(r, c, v);
+            put(r, c, v);
         }
         for (v, s) in sigma_z.iter().enumerate() {
-            t.push(v, v, s + dw);
+            put(v, v, s + dw);
         }
         // A_inᵀ Σ A_in, row by row.
         for (i, row) in self.in_rows.iter().enumerate() {
@@ -76,24 +78,37 @@ impl Kkt {
                     let (cj, ck) = (a.c[j], a.c[k]);
                     // Two entries of one column (summed in A) meet twice on the diagonal.
                     let twice = if j != k && cj == ck { 2.0 } else { 1.0 };
-                    t.push(cj.min(ck), cj.max(ck), twice * s * a.v[j] * a.v[k]);
+                    put(cj.min(ck), cj.max(ck), twice * s * a.v[j] * a.v[k]);
                 }
             }
         }
         for ((&r, &c), &v) in a.r.iter().zip(&a.c).zip(&a.v) {
             if r < m_eq {
-                t.push(c, n + r, v);
+                put(c, n + r, v);
             }
         }
         for r in 0..m_eq {
-            t.push(n + r, n + r, -dc);
+            put(n + r, n + r, -dc);
         }
+    }
+
+    /// The entries as triplets (for the pattern and the first factorisation).
+    fn triplets(
+        &self,
+        w: &Triplets,
+        a: &Triplets,
+        sigma_z: &[f64],
+        inv_sigma: &[f64],
+        dw: f64,
+        dc: f64,
+    ) -> Triplets {
+        let mut t = Triplets::default();
+        self.entries(w, a, sigma_z, inv_sigma, dw, dc, |r, c, v| t.push(r, c, v));
         t
     }
 
-    /// The condensed matrix's nonzeros in CSC order, written through the pattern's slots in
-    /// the order `triplets` lists them (no triplet list per iteration: building one was a
-    /// quarter of the iteration's time).
+    /// The nonzeros in CSC order, written through the pattern's slots (no triplet list per
+    /// iteration: building one was a quarter of the iteration's time).
     fn values(
         &self,
         w: &Triplets,
@@ -106,33 +121,10 @@ impl Kkt {
         let slot = &self.pattern.slot;
         let mut nz = vec![0.0; self.slots.len()];
         let mut t = 0;
-        let mut put = |v: f64| {
+        self.entries(w, a, sigma_z, inv_sigma, dw, dc, |_, _, v| {
             nz[slot[t]] += v;
             t += 1;
-        };
-        for &v in &w.v {
-            put(v);
-        }
-        for s in sigma_z {
-            put(s + dw);
-        }
-        for (i, row) in self.in_rows.iter().enumerate() {
-            let s = 1.0 / inv_sigma[i];
-            for (p, &j) in row.iter().enumerate() {
-                for &k in &row[p..] {
-                    let twice = if j != k && a.c[j] == a.c[k] { 2.0 } else { 1.0 };
-                    put(twice * s * a.v[j] * a.v[k]);
-                }
-            }
-        }
-        for (&r, &v) in a.r.iter().zip(&a.v) {
-            if r < self.m_eq {
-                put(v);
-            }
-        }
-        for _ in 0..self.m_eq {
-            put(-dc);
-        }
+        });
         nz
     }
 
