@@ -4,26 +4,10 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// Eigenvalues and eigenvectors (columns of `v`, row-major n×n) of a symmetric matrix.
-pub fn symmetric_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let e = SymmetricEigen::new(DMatrix::from_row_slice(n, n, a));
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        for k in 0..n {
-            v[i * n + k] = e.eigenvectors[(i, k)];
-        }
-    }
-    (e.eigenvalues.iter().copied().collect(), v)
-}
-
-/// Replaces the symmetric block `a` (row-major n×n) by V·max(Λ, clip·max|Λ|)·Vᵀ: negative
-/// curvature is clipped to a tiny positive value while the positive part is kept exactly.
-pub fn clip_to_psd(a: &mut [f64], n: usize, clip_rel: f64) {
-    project_psd(a, n, clip_rel, false)
-}
-
-/// As [`clip_to_psd`], or with `mirror` negative eigenvalues replaced by their magnitude
-/// (keeps curvature in directions of negative curvature: steps there stay bounded).
+/// Replaces the symmetric block `a` (row-major n×n) by V·max(Λ', clip·max|Λ|)·Vᵀ, where Λ'
+/// is Λ (negative curvature clipped to a tiny positive value, the positive part kept
+/// exactly) or, with `mirror`, |Λ| (curvature kept in directions of negative curvature, so
+/// that steps there stay bounded).
 pub fn project_psd(a: &mut [f64], n: usize, clip_rel: f64, mirror: bool) {
     let e = SymmetricEigen::new(DMatrix::from_row_slice(n, n, a));
     let lmax = e.eigenvalues.iter().fold(0.0f64, |m, l| m.max(l.abs()));
@@ -51,26 +35,49 @@ pub fn project_psd(a: &mut [f64], n: usize, clip_rel: f64, mirror: bool) {
 mod tests {
     use super::*;
 
+    fn eigenvalues(a: &[f64], n: usize) -> Vec<f64> {
+        SymmetricEigen::new(DMatrix::from_row_slice(n, n, a))
+            .eigenvalues
+            .iter()
+            .copied()
+            .collect()
+    }
+
     #[test]
-    fn reconstructs_and_clips() {
+    fn clips_or_mirrors_negative_curvature_and_keeps_the_rest() {
         let n = 4;
         let a = vec![
             2.0, 1.0, 0.0, 0.5, 1.0, -3.0, 0.2, 0.0, 0.0, 0.2, 1.0, 0.0, 0.5, 0.0, 0.0, 0.0,
         ];
-        let (lam, v) = symmetric_eigen(&a, n);
-        for i in 0..n {
-            for j in 0..n {
-                let s: f64 = (0..n).map(|k| v[i * n + k] * lam[k] * v[j * n + k]).sum();
-                assert!((s - a[i * n + j]).abs() < 1e-13);
+        let mut lam = eigenvalues(&a, n);
+        lam.sort_by(f64::total_cmp);
+        for mirror in [false, true] {
+            let mut b = a.clone();
+            project_psd(&mut b, n, 1e-8, mirror);
+            let mut lb = eigenvalues(&b, n);
+            lb.sort_by(f64::total_cmp);
+            assert!(lb.iter().all(|&l| l > 0.0), "{lb:?}");
+            // Symmetric, and the positive eigenvalues survive exactly.
+            for i in 0..n {
+                for j in 0..n {
+                    assert!((b[i * n + j] - b[j * n + i]).abs() < 1e-13);
+                }
+            }
+            for l in lam.iter().filter(|l| **l > 1e-6) {
+                assert!(lb.iter().any(|x| (x - l).abs() < 1e-12), "{l} lost: {lb:?}");
+            }
+            // Mirrored: |λ| of the negative ones; clipped: tiny.
+            let neg = lam[0];
+            assert!(neg < 0.0);
+            if mirror {
+                assert!(lb.iter().any(|x| (x + neg).abs() < 1e-12));
+            } else {
+                assert!(lb[0] < 1e-6);
             }
         }
-        let mut b = a.clone();
-        clip_to_psd(&mut b, n, 1e-8);
-        let (lb, _) = symmetric_eigen(&b, n);
-        assert!(lb.iter().all(|&l| l > 0.0));
-        // The positive part survives.
-        let lmax_a = lam.iter().cloned().fold(f64::MIN, f64::max);
-        let lmax_b = lb.iter().cloned().fold(f64::MIN, f64::max);
-        assert!((lmax_a - lmax_b).abs() < 1e-12);
+        // A PSD block is left as it is.
+        let mut c = vec![2.0, 0.5, 0.5, 1.0];
+        project_psd(&mut c, 2, 1e-8, false);
+        assert_eq!(c, vec![2.0, 0.5, 0.5, 1.0]);
     }
 }

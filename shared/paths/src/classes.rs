@@ -82,7 +82,8 @@ pub struct RandomLeg {
 /// the CBC path has to fly round. Drawn by rejection, deterministic for a seed; fewer than
 /// `n` only if the class is not met within 2000·n draws.
 pub fn random_legs(class: LegClass, n: usize, seed: u64, ac: &Aircraft) -> Vec<RandomLeg> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((class as u64 + 1) * 0x9E37_79B9_7F4A_7C15));
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ (class as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let mut out = Vec::with_capacity(n);
     let mut draws = 0;
     while out.len() < n && draws < 2000 * n {

@@ -58,9 +58,15 @@ pub struct HardLeg {
 }
 
 /// `n` legs of `kind` for the aircraft `ac`, deterministic for a seed. Fewer than `n` only if
-/// the kind's definition is not met within 2000·n draws (with the default aircraft it is).
+/// the kind's definition is not met within 2000·n draws (with the default aircraft it is);
+/// none for an aircraft that cannot fly above 200 m/s or has less than 2 km of altitude
+/// range. Every drawn state lies within the aircraft's speed and altitude bounds.
 pub fn hard_legs(kind: HardKind, n: usize, seed: u64, ac: &Aircraft) -> Vec<HardLeg> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((kind as u64 + 101) * 0x9E37_79B9_7F4A_7C15));
+    if ac.speed_max_mps <= 200.0 || ac.h_max_m - ac.h_min_m <= 2000.0 {
+        return Vec::new();
+    }
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ (kind as u64 + 101).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let mut out = Vec::with_capacity(n);
     let mut draws = 0;
     while out.len() < n && draws < 2000 * n {
@@ -114,7 +120,7 @@ fn draw(kind: HardKind, rng: &mut ChaCha8Rng, ac: &Aircraft) -> Option<HardLeg> 
                     rng.random_range(3000.0..8000.0),
                 )
             };
-            if dh > hi - lo - 200.0 {
+            if dh >= hi - lo - 200.0 {
                 return None;
             }
             let low = rng.random_range(lo + 100.0..hi - 100.0 - dh);
@@ -196,6 +202,13 @@ fn draw(kind: HardKind, rng: &mut ChaCha8Rng, ac: &Aircraft) -> Option<HardLeg> 
             (from, to)
         }
     };
+    let within = |s: &StateRad| {
+        (ac.h_min_m..=ac.h_max_m).contains(&s.h)
+            && (ac.speed_min_mps..=ac.speed_max_mps).contains(&s.v)
+    };
+    if !within(&from) || !within(&to) {
+        return None;
+    }
     let cbc = plan(&from, &to, &obstacles, ac).ok();
     if kind == HardKind::Helix {
         let d =

@@ -214,8 +214,8 @@ pub fn solve_leg_from(
 /// Where a leg from a CBC guess (CI, CR) does not converge, its CBC path is planned again
 /// with turns this many times wider than the tightest the aircraft can fly at the higher
 /// end's altitude (`Aircraft::min_turn_radius_m`, at least stage 1's r_h), in this order, and
-/// solved from each until one converges. Stage 1's r_h = 3 km is at or below that tightest
-/// turn from 4.5 km altitude up, so on short legs, where the turns are the leg, its path is
+/// solved from each until one converges. Stage 1's r_h = 3 km is that tightest turn at 4.5 km
+/// altitude and tighter than it higher up, so on short legs, where the turns are the leg, its path is
 /// one the aircraft cannot fly, and the solver's t_f collapses without reaching a feasible
 /// point (docs/benchmarks.md "Hard legs"). The edge costs keep r_h.
 pub const WIDER_TURNS: [f64; 2] = [1.4, 2.0];
