@@ -7,7 +7,7 @@
 //!
 //! Default: the article's 8 legs and 5 random legs per class of the article's six (seed 1,
 //! `uavmp_paths::classes::random_legs`); `--legs hard`: the three hand-made hard legs of
-//! `uavmp_gpm::hard_legs` and K seeded legs per kind of `uavmp_paths::hard` (default 4).
+//! `uavmp_gpm::hand_made_hard_legs` and K seeded legs per kind of `uavmp_paths::hard` (default 4).
 //! Each leg is solved by ours
 //! (`uavmp_gpm::solve_leg_si`, default `LegOptions`, from the straight-line guess SI), then
 //! all legs by shared/experiments/peer/casadi_legs.py in a venv under the target directory
@@ -307,7 +307,7 @@ fn legs_of(a: &Args) -> Vec<Leg> {
     let ac = Aircraft::default();
     if a.legs == "hard" {
         out.extend(
-            uavmp_gpm::hard_legs()
+            uavmp_gpm::hand_made_hard_legs()
                 .into_iter()
                 .map(|s| named_leg(s, "hard")),
         );

@@ -5,7 +5,7 @@
 //! each kind and guess ended in each status, so a leg that does not converge says why.
 
 use crate::ExperimentError;
-use crate::random::{StudyLeg, read_samples, run_study, write_tables};
+use crate::random::{numbered, read_samples, run_study, write_tables};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -54,21 +54,8 @@ pub fn run_hard(
         "guesses": opts.guesses.iter().map(|g| g.name()).collect::<Vec<_>>(),
     });
     let ac = Aircraft::default();
-    let mut legs = Vec::new();
-    for (ki, kind) in HardKind::ALL.iter().enumerate() {
-        for (k, leg) in hard_legs(*kind, opts.legs_per_kind, opts.seed, &ac)
-            .into_iter()
-            .enumerate()
-        {
-            let study = StudyLeg {
-                class: kind.name().into(),
-                from: leg.from,
-                to: leg.to,
-                obstacles: leg.obstacles,
-            };
-            legs.push((ki * opts.legs_per_kind + k, study));
-        }
-    }
+    let n = opts.legs_per_kind;
+    let legs = numbered(HardKind::ALL.map(|k| hard_legs(k, n, opts.seed, &ac)), n);
     let (config_file, samples_file, total, resumed) =
         run_study(out, &config, &legs, &opts.guesses, &ac, progress)?;
     let samples = read_samples(&samples_file)?;

@@ -154,6 +154,34 @@ impl From<RandomLeg> for StudyLeg {
     }
 }
 
+impl From<uavmp_paths::hard::HardLeg> for StudyLeg {
+    fn from(l: uavmp_paths::hard::HardLeg) -> Self {
+        StudyLeg {
+            class: l.kind.name().into(),
+            from: l.from,
+            to: l.to,
+            obstacles: l.obstacles,
+        }
+    }
+}
+
+/// The legs of each class, numbered as the samples are: class index × `per_class` + the
+/// leg's index in its class (ids stay the same when a class yields fewer legs).
+pub(crate) fn numbered<L: Into<StudyLeg>>(
+    classes: impl IntoIterator<Item = Vec<L>>,
+    per_class: usize,
+) -> Vec<(usize, StudyLeg)> {
+    classes
+        .into_iter()
+        .enumerate()
+        .flat_map(|(ci, legs)| {
+            legs.into_iter()
+                .enumerate()
+                .map(move |(k, l)| (ci * per_class + k, l.into()))
+        })
+        .collect()
+}
+
 fn run_sample(
     leg: &StudyLeg,
     id: usize,
@@ -234,15 +262,8 @@ pub fn run_random(
         "missions": opts.missions,
     });
     let ac = Aircraft::default();
-    let mut legs = Vec::new();
-    for (ci, class) in LegClass::ALL.iter().enumerate() {
-        for (k, leg) in random_legs(*class, opts.samples_per_class, opts.seed, &ac)
-            .into_iter()
-            .enumerate()
-        {
-            legs.push((ci * opts.samples_per_class + k, StudyLeg::from(leg)));
-        }
-    }
+    let n = opts.samples_per_class;
+    let legs = numbered(LegClass::ALL.map(|c| random_legs(c, n, opts.seed, &ac)), n);
     let (config_file, samples_file, total, resumed) =
         run_study(out, &config, &legs, &opts.guesses, &ac, progress)?;
     let mut files = vec![config_file, samples_file.clone()];

@@ -215,9 +215,9 @@ pub fn solve_leg_from(
 /// with turns this many times wider than the tightest the aircraft can fly at the higher
 /// end's altitude (`Aircraft::min_turn_radius_m`, at least stage 1's r_h), in this order, and
 /// solved from each until one converges. Stage 1's r_h = 3 km is that tightest turn at 4.5 km
-/// altitude and tighter than it higher up, so on short legs, where the turns are the leg, its path is
-/// one the aircraft cannot fly, and the solver's t_f collapses without reaching a feasible
-/// point (docs/benchmarks.md "Hard legs"). The edge costs keep r_h.
+/// altitude and tighter than it higher up, so on short legs, where the turns are the leg,
+/// its path is one the aircraft cannot fly, and the solver's t_f collapses without reaching
+/// a feasible point (docs/decisions/0024). The edge costs keep r_h.
 pub const WIDER_TURNS: [f64; 2] = [1.4, 2.0];
 
 /// Solves one leg from a guess already built; `solve_ms` times the GPM solve with its

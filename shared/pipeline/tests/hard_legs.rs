@@ -8,10 +8,10 @@
 //! --guess ci --hard-per-kind 10` (2026-12-17, 08:18 UTC, IPOPT started from the guess ours
 //! converged from).
 
-use uavmp_gpm::{LegOptions, hard_legs};
+use uavmp_gpm::{LegOptions, hand_made_hard_legs};
 use uavmp_model::Aircraft;
 use uavmp_paths::guess::GuessKind;
-use uavmp_paths::hard::{HardKind, hard_legs as seeded_hard_legs};
+use uavmp_paths::hard::{HardKind, hard_legs};
 use uavmp_pipeline::legs::solve_leg_from;
 
 #[test]
@@ -20,7 +20,7 @@ fn hard_legs_converge_to_the_peer_optimum() {
         ("turn-back 500 m", 85.5625),
         ("climb 4000 m, turn-back", 128.998),
     ] {
-        let leg = hard_legs()
+        let leg = hand_made_hard_legs()
             .into_iter()
             .find(|l| l.name == name)
             .expect("a hard leg of that name");
@@ -57,9 +57,7 @@ fn seeded_hard_legs_that_failed_converge_to_the_peer_optimum() {
         (HardKind::NearDome, 8, 102.685128),
         (HardKind::Loop, 4, 140.709923),
     ] {
-        let leg = seeded_hard_legs(kind, k + 1, 1, &ac)
-            .pop()
-            .expect("a seeded leg");
+        let leg = hard_legs(kind, k + 1, 1, &ac).pop().expect("a seeded leg");
         let run = solve_leg_from(
             GuessKind::Ci,
             &leg.from,

@@ -12,7 +12,7 @@ mod specs;
 
 pub use guess::{InitialGuess, end_course_candidates, straight_line_guess, unwrap_course_near};
 pub use solve::*;
-pub use specs::{LegSpec, article_legs, hard_legs};
+pub use specs::{LegSpec, article_legs, hand_made_hard_legs};
 
 pub use crate::flight_check::{BoundExcess, LegVerification, flyable, verify_leg};
 use crate::problem::{Bound, OcpProblem, Scalar};

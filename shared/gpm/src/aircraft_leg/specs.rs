@@ -49,7 +49,7 @@ pub fn article_legs() -> Vec<LegSpec> {
 /// Hard legs the article's random study does not draw, no domes, the default aircraft at
 /// 250 m/s, level: a 500-m turn-back, a 7000-m climb within 2 km, a 4000-m climb with a
 /// turn-back within 1.5 km (docs/benchmarks.md "Hard legs").
-pub fn hard_legs() -> Vec<LegSpec> {
+pub fn hand_made_hard_legs() -> Vec<LegSpec> {
     let s = |x: f64, y: f64, h: f64, course_deg: f64| {
         uavmp_model::State {
             x_m: x,

@@ -9,14 +9,24 @@
 //! grows (and δ_c appears) until it is, as in IPOPT.
 
 use crate::sqp::qp::{Pattern, Triplets};
+use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+/// One iteration's parts of the Newton system: the Lagrangian's Hessian W (upper triangle),
+/// the constraint rows A (equality rows first; its triplets in the same order every
+/// iteration of a solve), the bound barrier's diagonal Σ_z and the inequality slacks' Σ⁻¹.
+pub(super) struct Newton<'a> {
+    pub w: &'a Triplets,
+    pub a: &'a Triplets,
+    pub sigma_z: &'a [f64],
+    pub inv_sigma: &'a [f64],
+}
 
 pub(super) struct Kkt {
     n: usize,
     m_eq: usize,
     m_in: usize,
-    /// Per inequality row, the indices of its entries in A's triplets (A's order is fixed
-    /// for a solve).
+    /// Per inequality row, the indices of its entries in A's triplets.
     in_rows: Vec<Vec<usize>>,
     pattern: Pattern,
     factor: Option<QDLDLFactorisation<f64>>,
@@ -44,37 +54,34 @@ impl Kkt {
             slots: Vec::new(),
             factorisations: 0,
         };
-        let t = kkt.triplets(w, a, &vec![0.0; n], &vec![1.0; m_in], 0.0, 0.0);
+        let parts = Newton {
+            w,
+            a,
+            sigma_z: &vec![0.0; n],
+            inv_sigma: &vec![1.0; m_in],
+        };
+        let mut t = Triplets::default();
+        kkt.entries(&parts, 0.0, 0.0, |r, c, v| t.push(r, c, v));
         kkt.pattern = Pattern::new(&t, n + m_eq);
-        kkt.slots = (0..kkt.pattern.values(&t).len()).collect();
+        kkt.slots = (0..kkt.pattern.rowval.len()).collect();
         kkt
     }
 
     /// Every entry of the condensed matrix's upper triangle, `put(row, column, value)`,
     /// always in the same order (duplicates are summed by the pattern).
-    #[allow(clippy::too_many_arguments)]
-    fn entries(
-        &self,
-        w: &Triplets,
-        a: &Triplets,
-        sigma_z: &[f64],
-        inv_sigma: &[f64],
-        dw: f64,
-        dc: f64,
-        mut put: impl FnMut(usize, usize, f64),
-    ) {
-        let (n, m_eq) = (self.n, self.m_eq);
-        for ((&r, &c), &v) in w.r.iter().zip(&w.c).zip(&w.v) {
+    fn entries(&self, p: &Newton, dw: f64, dc: f64, mut put: impl FnMut(usize, usize, f64)) {
+        let (n, m_eq, a) = (self.n, self.m_eq, p.a);
+        for ((&r, &c), &v) in p.w.r.iter().zip(&p.w.c).zip(&p.w.v) {
             put(r, c, v);
         }
-        for (v, s) in sigma_z.iter().enumerate() {
+        for (v, s) in p.sigma_z.iter().enumerate() {
             put(v, v, s + dw);
         }
         // A_inᵀ Σ A_in, row by row.
         for (i, row) in self.in_rows.iter().enumerate() {
-            let s = 1.0 / inv_sigma[i];
-            for (p, &j) in row.iter().enumerate() {
-                for &k in &row[p..] {
+            let s = 1.0 / p.inv_sigma[i];
+            for (q, &j) in row.iter().enumerate() {
+                for &k in &row[q..] {
                     let (cj, ck) = (a.c[j], a.c[k]);
                     // Two entries of one column (summed in A) meet twice on the diagonal.
                     let twice = if j != k && cj == ck { 2.0 } else { 1.0 };
@@ -92,36 +99,13 @@ impl Kkt {
         }
     }
 
-    /// The entries as triplets (for the pattern and the first factorisation).
-    fn triplets(
-        &self,
-        w: &Triplets,
-        a: &Triplets,
-        sigma_z: &[f64],
-        inv_sigma: &[f64],
-        dw: f64,
-        dc: f64,
-    ) -> Triplets {
-        let mut t = Triplets::default();
-        self.entries(w, a, sigma_z, inv_sigma, dw, dc, |r, c, v| t.push(r, c, v));
-        t
-    }
-
     /// The nonzeros in CSC order, written through the pattern's slots (no triplet list per
-    /// iteration: building one was a quarter of the iteration's time).
-    fn values(
-        &self,
-        w: &Triplets,
-        a: &Triplets,
-        sigma_z: &[f64],
-        inv_sigma: &[f64],
-        dw: f64,
-        dc: f64,
-    ) -> Vec<f64> {
+    /// iteration: building one was about a quarter of the instructions in a profile).
+    fn values(&self, p: &Newton, dw: f64, dc: f64) -> Vec<f64> {
         let slot = &self.pattern.slot;
         let mut nz = vec![0.0; self.slots.len()];
         let mut t = 0;
-        self.entries(w, a, sigma_z, inv_sigma, dw, dc, |_, _, v| {
+        self.entries(p, dw, dc, |_, _, v| {
             nz[slot[t]] += v;
             t += 1;
         });
@@ -134,14 +118,12 @@ impl Kkt {
     /// inertia.
     pub(super) fn solve(
         &mut self,
-        w: &Triplets,
-        a: &Triplets,
-        sigma_z: &[f64],
-        inv_sigma: &[f64],
+        p: &Newton,
         rhs: &[f64],
         dw_last: f64,
     ) -> Option<(Vec<f64>, f64)> {
         let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
+        let (a, inv_sigma) = (p.a, p.inv_sigma);
         // r1 + A_inᵀ Σ r3, r2.
         let mut rc = rhs[..n + m_eq].to_vec();
         for (i, row) in self.in_rows.iter().enumerate() {
@@ -160,26 +142,29 @@ impl Kkt {
         };
         loop {
             self.factorisations += 1;
-            let nz = self
-                .factor
-                .is_some()
-                .then(|| self.values(w, a, sigma_z, inv_sigma, dw, dc));
+            let nz = self.values(p, dw, dc);
             let ok = match self.factor.as_mut() {
                 Some(f) => {
-                    f.update_values(&self.slots, &nz.expect("values for a factorisation"));
+                    f.update_values(&self.slots, &nz);
                     f.refactor().is_ok()
                 }
                 None => {
-                    let t = self.triplets(w, a, sigma_z, inv_sigma, dw, dc);
                     let settings = QDLDLSettingsBuilder::default()
                         .regularize_enable(false)
                         .build()
                         .expect("valid QDLDL settings");
-                    match QDLDLFactorisation::new(&self.pattern.csc(n + m_eq, &t), Some(settings)) {
+                    let dim = n + m_eq;
+                    let csc = CscMatrix::new(
+                        dim,
+                        dim,
+                        self.pattern.colptr.clone(),
+                        self.pattern.rowval.clone(),
+                        nz,
+                    );
+                    match QDLDLFactorisation::new(&csc, Some(settings)) {
                         Ok(f) => {
                             tracing::debug!(
-                                "ipm KKT: dimension {} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {} in L",
-                                n + m_eq,
+                                "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {} in L",
                                 f.nnzA(),
                                 f.nnzL()
                             );
@@ -190,9 +175,8 @@ impl Kkt {
                     }
                 }
             };
-            let f = self.factor.as_mut();
             if ok
-                && let Some(f) = f
+                && let Some(f) = self.factor.as_mut()
                 && f.positive_inertia() == n
                 && f.D.iter().all(|d| d.is_finite() && *d != 0.0)
             {
@@ -200,11 +184,16 @@ impl Kkt {
                 f.solve(&mut x);
                 if x.iter().all(|v| v.is_finite()) {
                     // Δλ = Σ(A_in Δz − r3).
-                    let mut a_dz = vec![0.0; m_in];
-                    for (i, row) in self.in_rows.iter().enumerate() {
-                        a_dz[i] = row.iter().map(|&k| a.v[k] * x[a.c[k]]).sum();
-                    }
-                    x.extend((0..m_in).map(|i| (a_dz[i] - rhs[n + m_eq + i]) / inv_sigma[i]));
+                    let dl: Vec<f64> = self
+                        .in_rows
+                        .iter()
+                        .enumerate()
+                        .map(|(i, row)| {
+                            let a_dz: f64 = row.iter().map(|&k| a.v[k] * x[a.c[k]]).sum();
+                            (a_dz - rhs[n + m_eq + i]) / inv_sigma[i]
+                        })
+                        .collect();
+                    x.extend(dl);
                     return Some((x, dw));
                 }
             }

@@ -1,12 +1,13 @@
 //! A primal–dual interior-point method on the GPM NLP itself, after the design of IPOPT
 //! (Wächter & Biegler 2006), simplified: a log barrier on the variables' bounds and on
 //! slacks of the inequality rows (path constraints at every node, the polynomials' bounds at
-//! every point between the nodes unless `SqpSettings::between_margin` < 0), Newton steps on the perturbed KKT conditions with the
-//! exact Lagrangian Hessian, inertia correction by a diagonal shift, fraction-to-boundary
-//! rule, filter line search, Fiacco–McCormick barrier updates. One sparse LDLᵀ
-//! factorisation per iteration (`kkt`), on a pattern fixed for the whole solve so that the
-//! fill-reducing ordering is computed once. No restoration phase: a line search that fails
-//! ends the solve as `SolverFailed`, and the caller may try the SQP instead.
+//! every point between the nodes unless `SqpSettings::between_margin` < 0), Newton steps on
+//! the perturbed KKT conditions with the exact Lagrangian Hessian, inertia correction by a
+//! diagonal shift, fraction-to-boundary rule, filter line search, Fiacco–McCormick barrier
+//! updates. One sparse LDLᵀ factorisation per iteration (`kkt`), on a pattern fixed for the
+//! whole solve so that the fill-reducing ordering is computed once. No restoration phase: a
+//! line search that fails ends the solve as `SolverFailed`, and the caller may try again
+//! (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then the SQP).
 
 mod kkt;
 
@@ -308,7 +309,13 @@ pub fn solve_ipm<P: OcpProblem>(
             rhs[nvar + m_eq + i] = r_in[i] - mu / lam[i];
         }
         let t_qp = Instant::now();
-        let Some((sol, dw)) = k.solve(&w, &rows.a, &sigma_z, &inv_sigma, &rhs, delta_w_last) else {
+        let newton = kkt::Newton {
+            w: &w,
+            a: &rows.a,
+            sigma_z: &sigma_z,
+            inv_sigma: &inv_sigma,
+        };
+        let Some((sol, dw)) = k.solve(&newton, &rhs, delta_w_last) else {
             status = SolveStatus::SolverFailed {
                 reason: "the KKT matrix could not be factorised with the right inertia".into(),
             };
@@ -358,10 +365,9 @@ pub fn solve_ipm<P: OcpProblem>(
             .collect();
         let neg_dz: Vec<f64> = dz.iter().map(|d| -d).collect();
         // t_f moves by at most `SqpSettings::tf_trust` of itself per iteration (0.2, the
-        // SQP's trust bound; 0.5 let the turn-back below converge too, in 3.0 s instead of
-        // 0.21 s): a first
-        // Newton step from a poor start can otherwise collapse it (seen on a 500-m
-        // turn-back: 85.6 s to 1.8 s in one step, and no acceptable step after).
+        // SQP's trust bound): a first Newton step from a poor start can otherwise collapse
+        // it (seen on a 500-m turn-back: 85.6 s to 1.8 s in one step, and no acceptable
+        // step after; with 0.5 that leg converged in 3.0 s, with 0.2 in 0.21 s).
         let t = lay.t;
         let tf_cap = if dz[t] != 0.0 {
             (s.tf_trust * z[t] / dz[t].abs()).min(1.0)
