@@ -65,7 +65,7 @@ pub fn path(request: &Path) -> Result<()> {
         from_state: req.from.to_rad(),
         to_state: req.to.to_rad(),
     };
-    let edge = graph::plan_edge(&spec, &req.obstacles, &req.aircraft());
+    let edge = graph::plan_edge(&spec, &req.obstacles, &req.aircraft(), Default::default());
     let mut rec = edge.record();
     rec.from = "from".into();
     rec.to = "to".into();

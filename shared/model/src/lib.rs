@@ -11,7 +11,7 @@ pub mod validate;
 
 pub use aircraft::{Aircraft, AircraftOverrides, CONTROL_NAMES, STATE_NAMES, air_density};
 pub use geodetic::{AltitudeReference, Geodetic, Origin};
-pub use mission::{Mission, Obstacle, State, StateRad, Target, Uav};
+pub use mission::{CostModel, Mission, Obstacle, State, StateRad, Target, Uav};
 pub use request::PathRequest;
 pub use validate::{
     InputError, Problem, load_mission, parse_json, parse_mission, read_json_file, read_text_file,

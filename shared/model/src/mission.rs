@@ -119,6 +119,25 @@ fn default_lambda() -> f64 {
     0.5
 }
 
+/// How stage 1 turns an edge into the cost the assignment optimises (docs/method.md
+/// "Cost models").
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CostModel {
+    /// The article's: CBC length / mean of the two boundary speeds.
+    #[default]
+    Article,
+    /// The time of the fastest speed profile along CBC paths at the turns each speed allows,
+    /// bounded below by the energy change (`uavmp_paths::flight_time`).
+    FlightTime,
+}
+
+impl CostModel {
+    pub fn is_article(&self) -> bool {
+        *self == CostModel::Article
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Mission {
@@ -126,6 +145,9 @@ pub struct Mission {
     /// Weight of the sum in F = λ·ΣC_i + (1−λ)·max C_i.
     #[serde(default = "default_lambda")]
     pub lambda: f64,
+    /// Stage 1's edge cost.
+    #[serde(default, skip_serializing_if = "CostModel::is_article")]
+    pub cost_model: CostModel,
     /// Where the plane lies on the Earth (docs/mission-format.md "Geodetic missions"); the
     /// mission is in local metres only when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -137,6 +137,7 @@ pub fn random_mission(spec: &RandomMissionSpec) -> Mission {
             spec.uavs, spec.targets, spec.seed
         ),
         lambda: 0.5,
+        cost_model: Default::default(),
         origin: None,
         aircraft: BTreeMap::new(),
         uavs,

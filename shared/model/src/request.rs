@@ -46,6 +46,7 @@ impl PathRequest {
             let m = Mission {
                 name: "request".into(),
                 lambda: 0.5,
+                cost_model: Default::default(),
                 origin: None,
                 aircraft,
                 uavs: vec![Uav {

@@ -1,12 +1,13 @@
 //! The mission's edge-cost graph (docs/specification.md stage 1): every entry→target, target→exit and
 //! entry→exit edge per UAV, and every target→target edge per aircraft type, planned in
-//! parallel; cost = estimated flight time = length / mean of the two boundary speeds.
+//! parallel; cost = estimated flight time: the article's length / mean of the two boundary
+//! speeds, or the flight-time model's (crate::flight_time), as the mission chooses.
 
 use crate::cbc::{NoPath, PlannedPath, plan};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt;
-use uavmp_model::{Aircraft, Mission, Obstacle, StateRad};
+use uavmp_model::{Aircraft, CostModel, Mission, Obstacle, StateRad};
 
 /// A node of the graph, named as in files: `entry:1`, `target:3`, `exit:2` (UAV or target id).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -47,16 +48,20 @@ pub struct EdgeSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Edge {
     pub spec: EdgeSpec,
+    /// The CBC path at stage 1's turn radius (the GPM guess is built from it).
     pub result: Result<PlannedPath, NoPath>,
+    /// The flight-time model's estimate, when the mission asks for that model.
+    pub flight_time_s: Option<f64>,
 }
 
 impl Edge {
-    /// Estimated flight time (s) at the mean of the boundary speeds; `None` if infeasible.
+    /// Estimated flight time (s): the flight-time model's if it ran, else the CBC length at
+    /// the mean of the boundary speeds; `None` if infeasible.
     pub fn cost_s(&self) -> Option<f64> {
-        self.result
-            .as_ref()
-            .ok()
-            .map(|p| p.length_m() / (0.5 * (self.spec.from_state.v + self.spec.to_state.v)))
+        let p = self.result.as_ref().ok()?;
+        Some(self.flight_time_s.unwrap_or_else(|| {
+            p.length_m() / (0.5 * (self.spec.from_state.v + self.spec.to_state.v))
+        }))
     }
 }
 
@@ -110,11 +115,26 @@ pub fn edge_specs(m: &Mission) -> Vec<EdgeSpec> {
     out
 }
 
-/// Plans one edge.
-pub fn plan_edge(spec: &EdgeSpec, obstacles: &[Obstacle], aircraft: &Aircraft) -> Edge {
+/// Plans one edge and costs it by `model`.
+pub fn plan_edge(
+    spec: &EdgeSpec,
+    obstacles: &[Obstacle],
+    aircraft: &Aircraft,
+    model: CostModel,
+) -> Edge {
+    let result = plan(&spec.from_state, &spec.to_state, obstacles, aircraft);
+    let flight_time_s = match (model, &result) {
+        (CostModel::FlightTime, Ok(_)) => {
+            crate::flight_time::flight_time(&spec.from_state, &spec.to_state, obstacles, aircraft)
+                .ok()
+                .map(|f| f.time_s)
+        }
+        _ => None,
+    };
     Edge {
         spec: spec.clone(),
-        result: plan(&spec.from_state, &spec.to_state, obstacles, aircraft),
+        result,
+        flight_time_s,
     }
 }
 
@@ -122,7 +142,7 @@ pub fn plan_edge(spec: &EdgeSpec, obstacles: &[Obstacle], aircraft: &Aircraft) -
 pub fn mission_graph(m: &Mission) -> Vec<Edge> {
     edge_specs(m)
         .par_iter()
-        .map(|s| plan_edge(s, &m.obstacles, &m.aircraft_type(&s.aircraft)))
+        .map(|s| plan_edge(s, &m.obstacles, &m.aircraft_type(&s.aircraft), m.cost_model))
         .collect()
 }
 

@@ -6,6 +6,7 @@ pub mod bspline;
 pub mod cbc;
 pub mod classes;
 pub mod dubins;
+pub mod flight_time;
 pub mod geom;
 pub mod horizontal;
 pub mod path3d;

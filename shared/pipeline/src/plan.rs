@@ -259,6 +259,7 @@ pub fn plan_leg_edge(m: &Mission, uav: u32, from: Node, to: Node) -> Option<Edge
         &spec,
         &m.obstacles,
         &m.aircraft_type(&spec.aircraft),
+        m.cost_model,
     ))
 }
 
