@@ -176,8 +176,16 @@ pub fn plan(
     out: &Path,
     seed: u64,
     guess: &str,
+    refine_rounds: Option<usize>,
     exports: &crate::output::ExportOpts,
 ) -> Result<bool> {
+    if refine_rounds == Some(0) {
+        bail!(InputError::single(
+            "command line",
+            "--refine-rounds",
+            "must be at least 1"
+        ));
+    }
     let Some(guess) = GuessKind::parse(guess) else {
         bail!(InputError::single(
             "--guess",
@@ -213,7 +221,10 @@ pub fn plan(
             eprintln!();
         }
     };
-    let r = plan_mission(&m, &opts, &progress)?;
+    let r = match refine_rounds {
+        Some(n) => uavmp_pipeline::plan_mission_refined(&m, &opts, n, &progress)?,
+        None => plan_mission(&m, &opts, &progress)?,
+    };
     println!(
         "stage 1: edge graph in {:.0} ms; stage 2: assignment in {:.0} ms; stage 3: {} legs in {:.0} ms",
         r.timings_ms.edges,
@@ -223,7 +234,9 @@ pub fn plan(
     );
     println!(
         "\nassignment ({}):",
-        if r.assignment.proven_optimal {
+        if r.refinement.is_some() {
+            "closed loop; C_i are flown t_f"
+        } else if r.assignment.proven_optimal {
             "proven optimal"
         } else {
             "heuristic"
@@ -250,6 +263,35 @@ pub fn plan(
         println!(
             "  the article's Table 4 (UAV1: 5, 4; UAV2: 1, 2; UAV3: 3) under our costs: F = {f}"
         );
+    }
+    if let Some(f) = &r.refinement {
+        println!(
+            "\nclosed loop: {} rounds, stopped by {}; the plan is round {}'s",
+            f.rounds.len(),
+            f.stop,
+            f.chosen_round + 1
+        );
+        println!("  {:>5} {:<40} {:>13} {:>11} {:>5}", "round", "routes", "F assigned s", "F flown s", "legs");
+        for (k, round) in f.rounds.iter().enumerate() {
+            let routes: Vec<String> = round
+                .routes
+                .iter()
+                .map(|(u, t)| {
+                    let t: Vec<String> = t.iter().map(|t| t.to_string()).collect();
+                    format!("{u}: {}", t.join(","))
+                })
+                .collect();
+            println!(
+                "  {:>5} {:<40} {:>13.1} {:>11} {:>5}",
+                k + 1,
+                routes.join("; "),
+                round.objective_assigned_s,
+                round
+                    .objective_flown_s
+                    .map_or("not flown".to_string(), |f| format!("{f:.1}")),
+                round.legs_solved
+            );
+        }
     }
     println!("\nlegs (GPM from {}):", guess.name());
     println!(

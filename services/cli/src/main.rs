@@ -41,6 +41,13 @@ enum Command {
         /// Exit 0 even when a leg is not converged (the result says so either way).
         #[arg(long)]
         allow_partial: bool,
+        /// Closed loop: re-assign on the flown t_f of the optimised legs until an assignment
+        /// repeats (docs/method.md "Closed-loop assignment").
+        #[arg(long)]
+        refine: bool,
+        /// Round budget of --refine.
+        #[arg(long, default_value_t = uavmp_pipeline::refine::DEFAULT_ROUNDS, requires = "refine")]
+        refine_rounds: usize,
         #[command(flatten)]
         exports: output::ExportOpts,
     },
@@ -185,8 +192,17 @@ fn main() -> ExitCode {
             seed,
             guess,
             allow_partial,
+            refine,
+            refine_rounds,
             exports,
-        } => commands::plan(mission.as_deref(), &out, seed, &guess, &exports)
+        } => commands::plan(
+            mission.as_deref(),
+            &out,
+            seed,
+            &guess,
+            refine.then_some(refine_rounds),
+            &exports,
+        )
             .and_then(|all| commands::partial(all, allow_partial)),
         Command::Export {
             result,

@@ -88,6 +88,7 @@ impl Coordinator {
                     total: head.t_edges_ms + head.t_assign_ms,
                 },
                 input: Some(m.clone()),
+                refinement: None,
             },
             legs: head.legs,
         };
@@ -262,6 +263,7 @@ impl Coordinator {
                 .input
                 .clone()
                 .or_else(|| parse_mission("submission", &text).ok()),
+            refinement: None,
         };
         let bytes = serde_json::to_vec_pretty(&doc).expect("the result encodes");
         if let Err(e) = self.store.put_result(id, &bytes) {

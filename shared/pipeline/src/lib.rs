@@ -6,6 +6,7 @@ pub mod assignment;
 pub mod legs;
 pub mod plan;
 pub mod received;
+pub mod refine;
 
 pub use assignment::{CostTable, article_table4, assign, evaluate_routes, problem_document};
 pub use legs::{LegOutput, LegRequest, run_leg_request};
@@ -13,4 +14,5 @@ pub use plan::{
     Assigned, GeodeticSamples, LegResult, MissionResult, PlanHead, PlanOptions, PlannedLeg,
     Timings, assign_mission, plan_head, plan_leg_edge, plan_mission, solve_planned_leg,
 };
+pub use refine::{Refinement, RefineRound, plan_mission_refined};
 pub use received::{ReceivedCheck, check_received_leg};

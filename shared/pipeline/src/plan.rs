@@ -110,6 +110,9 @@ pub struct MissionResult<L = LegResult> {
     /// `uavmp export` places on the Earth. Absent only in plans stored by older versions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input: Option<Mission>,
+    /// The closed loop's rounds, when the plan was refined (`uavmp plan --refine`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<crate::refine::Refinement>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -336,5 +339,6 @@ pub fn plan_mission(
             total: t0.elapsed().as_secs_f64() * 1e3,
         },
         input: Some(m.clone()),
+        refinement: None,
     })
 }
