@@ -44,29 +44,31 @@ pub struct Refinement {
     pub stop: String,
 }
 
-/// Plans `m` with the closed loop, at most `rounds` rounds (≥ 1).
-pub fn plan_mission_refined(
+/// What the closed loop did, with the flown t_f (`None`: GPM could not fly it) of every leg it
+/// optimised, by edge index.
+#[derive(Debug, Clone)]
+pub struct LoopOutcome {
+    pub refinement: Refinement,
+    pub flown: HashMap<usize, Option<f64>>,
+    pub t_assign_ms: f64,
+}
+
+/// The closed loop on a planned graph: `fly` is given the legs of each round whose edges are
+/// not flown yet (one per edge) and returns each edge's flown t_f.
+pub fn closed_loop(
     m: &Mission,
+    edges: &[Edge],
     opts: &PlanOptions,
     rounds: usize,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<MissionResult, PlanError> {
-    let t0 = Instant::now();
-    let edges = mission_graph(m);
-    let t_edges_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let index: HashMap<_, usize> = edges
-        .iter()
-        .enumerate()
-        .map(|(i, e)| ((e.spec.from, e.spec.to, e.spec.aircraft.clone()), i))
-        .collect();
-    // Optimised legs by edge index: the trajectory depends on the edge alone.
-    let mut flown: HashMap<usize, LegResult> = HashMap::new();
+    fly: &mut dyn FnMut(&[PlannedLeg]) -> Vec<(usize, Option<f64>)>,
+) -> Result<LoopOutcome, PlanError> {
+    let index = edge_index(edges);
+    let mut flown: HashMap<usize, Option<f64>> = HashMap::new();
     let mut out_rounds: Vec<RefineRound> = Vec::new();
-    let mut assignments = Vec::new();
-    let (mut t_assign_ms, mut t_legs_ms) = (0.0, 0.0);
+    let mut t_assign_ms = 0.0;
     let mut stop = "budget";
     for _ in 0..rounds.max(1) {
-        let table = flown_table(&edges, &flown);
+        let table = flown_table(edges, &flown);
         let a = match assign_mission(m, &table, opts) {
             Ok(a) => a,
             // Without the legs that failed no assignment is left: keep what the rounds had.
@@ -77,54 +79,27 @@ pub fn plan_mission_refined(
             Err(e) => return Err(e),
         };
         t_assign_ms += a.t_assign_ms;
-        let planned: Vec<PlannedLeg> = a
-            .legs
-            .iter()
-            .map(|&(uav, idx, from, to)| {
-                let ty = &m.uavs.iter().find(|u| u.id == uav).expect("a mission UAV").aircraft;
-                PlannedLeg {
-                    uav,
-                    index: idx,
-                    from,
-                    to,
-                    edge: index[&(from, to, ty.clone())],
-                }
-            })
-            .collect();
+        let planned = planned_legs(m, &index, &a.legs);
         let routes = routes_of(&a.assignment);
-        let repeated = assignments.contains(&routes);
-        let mut todo: Vec<usize> = planned.iter().map(|l| l.edge).collect();
-        todo.sort_unstable();
-        todo.dedup();
-        todo.retain(|e| !flown.contains_key(e));
-        let t1 = Instant::now();
-        let done = std::sync::atomic::AtomicUsize::new(0);
-        let total = todo.len();
-        let solved: Vec<(usize, LegResult)> = todo
-            .par_iter()
-            .map(|&e| {
-                let l = planned.iter().find(|l| l.edge == e).expect("a leg of the edge");
-                let r = solve_planned_leg(m, l.uav, l.index, &edges[e], opts);
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-                progress(n, total);
-                (e, r)
-            })
-            .collect();
-        t_legs_ms += t1.elapsed().as_secs_f64() * 1e3;
-        flown.extend(solved);
-        let all_flown = planned
+        let repeated = out_rounds.iter().any(|r| r.routes == routes);
+        let mut todo: Vec<PlannedLeg> = Vec::new();
+        for l in &planned {
+            if !flown.contains_key(&l.edge) && !todo.iter().any(|t| t.edge == l.edge) {
+                todo.push(*l);
+            }
+        }
+        flown.extend(fly(&todo));
+        let objective_flown_s = planned
             .iter()
-            .all(|l| flown[&l.edge].trajectory.status == "converged");
-        let objective_flown_s = all_flown
-            .then(|| evaluate_routes(m, &flown_table(&edges, &flown), &routes).objective)
+            .all(|l| flown.get(&l.edge).copied().flatten().is_some())
+            .then(|| evaluate_routes(m, &flown_table(edges, &flown), &routes).objective)
             .flatten();
         out_rounds.push(RefineRound {
-            routes: routes.clone(),
+            routes,
             objective_assigned_s: a.assignment.objective,
             objective_flown_s,
-            legs_solved: total,
+            legs_solved: todo.len(),
         });
-        assignments.push(routes);
         if repeated {
             stop = "repeated";
             break;
@@ -138,24 +113,93 @@ pub fn plan_mission_refined(
             key(i).total_cmp(&key(j)).then(i.cmp(&j))
         })
         .expect("at least one round");
+    Ok(LoopOutcome {
+        refinement: Refinement {
+            rounds: out_rounds,
+            chosen_round,
+            stop: stop.into(),
+        },
+        flown,
+        t_assign_ms,
+    })
+}
+
+type EdgeIndex = HashMap<(uavmp_paths::Node, uavmp_paths::Node, String), usize>;
+
+fn edge_index(edges: &[Edge]) -> EdgeIndex {
+    edges
+        .iter()
+        .enumerate()
+        .map(|(i, e)| ((e.spec.from, e.spec.to, e.spec.aircraft.clone()), i))
+        .collect()
+}
+
+fn planned_legs(
+    m: &Mission,
+    index: &EdgeIndex,
+    legs: &[(u32, usize, uavmp_paths::Node, uavmp_paths::Node)],
+) -> Vec<PlannedLeg> {
+    legs.iter()
+        .map(|&(uav, idx, from, to)| {
+            let ty = &m.uavs.iter().find(|u| u.id == uav).expect("a mission UAV").aircraft;
+            PlannedLeg {
+                uav,
+                index: idx,
+                from,
+                to,
+                edge: index[&(from, to, ty.clone())],
+            }
+        })
+        .collect()
+}
+
+/// Plans `m` with the closed loop, at most `rounds` rounds (≥ 1).
+pub fn plan_mission_refined(
+    m: &Mission,
+    opts: &PlanOptions,
+    rounds: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<MissionResult, PlanError> {
+    let t0 = Instant::now();
+    let edges = mission_graph(m);
+    let t_edges_ms = t0.elapsed().as_secs_f64() * 1e3;
+    // Optimised legs by edge index: the trajectory depends on the edge alone.
+    let mut solved: HashMap<usize, LegResult> = HashMap::new();
+    let mut t_legs_ms = 0.0;
+    let outcome = closed_loop(m, &edges, opts, rounds, &mut |todo| {
+        let t1 = Instant::now();
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let legs: Vec<(usize, LegResult)> = todo
+            .par_iter()
+            .map(|l| {
+                let r = solve_planned_leg(m, l.uav, l.index, &edges[l.edge], opts);
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                progress(n, todo.len());
+                (l.edge, r)
+            })
+            .collect();
+        t_legs_ms += t1.elapsed().as_secs_f64() * 1e3;
+        let t_f = legs
+            .iter()
+            .map(|(e, l)| (*e, (l.trajectory.status == "converged").then_some(l.trajectory.t_f_s)))
+            .collect();
+        solved.extend(legs);
+        t_f
+    })?;
+    let f = &outcome.refinement;
     // C_i of the chosen routes: flown t_f, and the estimate of a leg that failed.
     let table = CostTable::from_costs(edges.iter().enumerate().map(|(i, e)| {
-        let cost = flown
-            .get(&i)
-            .filter(|l| l.trajectory.status == "converged")
-            .map(|l| l.trajectory.t_f_s)
-            .or_else(|| e.cost_s());
+        let cost = outcome.flown.get(&i).copied().flatten().or_else(|| e.cost_s());
         (e.spec.from, e.spec.to, e.spec.aircraft.as_str(), cost)
     }));
-    let chosen = &out_rounds[chosen_round].routes;
-    let assignment = assign_routes(m, &table, chosen);
-    let legs: Vec<LegResult> = legs_of(m, &assignment)
+    let assignment = assign_routes(m, &table, &f.rounds[f.chosen_round].routes);
+    let index = edge_index(&edges);
+    let legs: Vec<LegResult> = planned_legs(m, &index, &legs_of(m, &assignment))
         .into_iter()
-        .map(|(uav, idx, from, to)| {
-            let ty = &m.uavs.iter().find(|u| u.id == uav).expect("a mission UAV").aircraft;
-            let mut leg = flown[&index[&(from, to, ty.clone())]].clone();
-            leg.uav = uav;
-            leg.index = idx;
+        .map(|l| {
+            let mut leg = solved[&l.edge].clone();
+            leg.uav = l.uav;
+            leg.index = l.index;
             leg
         })
         .collect();
@@ -168,26 +212,21 @@ pub fn plan_mission_refined(
         all_legs_converged,
         timings_ms: Timings {
             edges: t_edges_ms,
-            assignment: t_assign_ms,
+            assignment: outcome.t_assign_ms,
             legs: t_legs_ms,
             total: t0.elapsed().as_secs_f64() * 1e3,
         },
         input: Some(m.clone()),
-        refinement: Some(Refinement {
-            rounds: out_rounds,
-            chosen_round,
-            stop: stop.into(),
-        }),
+        refinement: Some(outcome.refinement),
     })
 }
 
 /// Edge costs with every optimised leg's flown t_f in place of its estimate; a leg GPM could
-/// not fly is not offered to the assignment again.
-pub fn flown_table<'a>(edges: &'a [Edge], flown: &HashMap<usize, LegResult>) -> CostTable<'a> {
+/// not fly (`None`) is not offered to the assignment again.
+pub fn flown_table<'a>(edges: &'a [Edge], flown: &HashMap<usize, Option<f64>>) -> CostTable<'a> {
     CostTable::from_costs(edges.iter().enumerate().map(|(i, e)| {
         let cost = match flown.get(&i) {
-            Some(l) if l.trajectory.status == "converged" => Some(l.trajectory.t_f_s),
-            Some(_) => None,
+            Some(t_f) => *t_f,
             None => e.cost_s(),
         };
         (e.spec.from, e.spec.to, e.spec.aircraft.as_str(), cost)
