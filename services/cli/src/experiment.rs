@@ -1,11 +1,14 @@
-//! `uavmp experiment paper|random|hard`: the article's experiments and the hard-leg study,
+//! `uavmp experiment paper|random|hard|fidelity`: the article's experiments, the hard-leg
+//! study and the fidelity of the assignment under flown times,
 //! with a progress line on stderr and a summary of what was written.
 
 use anyhow::{Result, bail};
 use clap::Subcommand;
 use std::path::PathBuf;
 use std::time::Instant;
-use uavmp_experiments::{HardOptions, RandomOptions, run_hard, run_paper, run_random};
+use uavmp_experiments::{
+    FidelityOptions, HardOptions, RandomOptions, run_fidelity, run_hard, run_paper, run_random,
+};
 use uavmp_model::InputError;
 use uavmp_paths::guess::GuessKind;
 
@@ -47,6 +50,17 @@ pub enum ExperimentCmd {
         /// Initial guesses to compare, comma-separated.
         #[arg(long, default_value = "si,ci")]
         guesses: String,
+    },
+    /// Seeded small missions (3 UAVs × 6 targets, 4 × 8, with domes) where GPM flies every
+    /// edge: F under flown times of the article's hierarchy, the flight-time cost, the closed
+    /// loop from each, and the optimum on all-edges-flown costs. Resumes by mission.
+    Fidelity {
+        #[arg(long, default_value_t = 6)]
+        missions: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "out/experiment-fidelity")]
+        out: PathBuf,
     },
 }
 
@@ -165,6 +179,38 @@ pub fn run(cmd: ExperimentCmd) -> Result<()> {
                 println!(
                     "{}: GPM from CI converged and flyable on {converged} of {with_path} legs with a CBC path",
                     kind.name()
+                );
+            }
+            for f in &r.files {
+                println!("wrote {}", f.display());
+            }
+        }
+        ExperimentCmd::Fidelity {
+            missions,
+            seed,
+            out,
+        } => {
+            if missions == 0 {
+                bail!(InputError::single("--missions", "", "must be at least 1"));
+            }
+            let r = run_fidelity(
+                &out,
+                &FidelityOptions { missions, seed },
+                &progress_bar("GPM legs"),
+            )?;
+            println!(
+                "{:<28} {:>6} {:>10} {:>12} {:>10} {:>14} {:>10}",
+                "mission", "failed", "article", "flight_time", "loop_art", "loop_flight", "optimal"
+            );
+            for row in &r.rows {
+                let f: Vec<String> = row
+                    .f
+                    .iter()
+                    .map(|x| x.map_or("not flown".into(), |v| format!("{v:.1}")))
+                    .collect();
+                println!(
+                    "{:<28} {:>6} {:>10} {:>12} {:>10} {:>14} {:>10}",
+                    row.mission, row.legs_failed, f[0], f[1], f[2], f[3], f[4]
                 );
             }
             for f in &r.files {

@@ -1,11 +1,14 @@
 //! The article's experiments reproduced (`uavmp experiment paper|random`): its section 6.2
 //! on its own scenario and its section 6.3 random study, written as CSV, JSON and figures;
-//! and the hard legs it does not draw (`uavmp experiment hard`).
+//! the hard legs it does not draw (`uavmp experiment hard`); and how good the hierarchy's
+//! assignments are under flown times (`uavmp experiment fidelity`).
 
+pub mod fidelity;
 pub mod hard;
 pub mod paper;
 pub mod random;
 
+pub use fidelity::{FidelityOptions, FidelityReport, run_fidelity};
 pub use hard::{HardOptions, HardReport, run_hard};
 pub use paper::{PaperReport, run_paper};
 pub use random::{RandomOptions, RandomReport, read_samples, run_random, write_tables};

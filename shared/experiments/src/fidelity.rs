@@ -1,0 +1,319 @@
+//! The fidelity experiment (`uavmp experiment fidelity`, docs/results.md "Fidelity"): seeded
+//! small missions where GPM flies every edge, so that each way of choosing the assignment can
+//! be judged by F under flown times — (a) the article's hierarchy on its cost, (b) on the
+//! flight-time cost, (c) the closed loop from each, (d) the assignment that is optimal on the
+//! flown costs of all edges. (a) − (d) is the price of the hierarchy.
+
+use crate::{ExperimentError, write_text};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use uavmp_model::random::{RandomMissionSpec, random_mission};
+use uavmp_model::{CostModel, Mission};
+use uavmp_paths::{Edge, mission_graph};
+use uavmp_pipeline::assignment::{CostTable, assign, evaluate_routes};
+use uavmp_pipeline::refine::{DEFAULT_ROUNDS, closed_loop, flown_table};
+use uavmp_pipeline::{PlanOptions, solve_planned_leg};
+use uavmp_plot::{Figure, Markers, PALETTE, Panel, Shape, write};
+
+#[derive(Debug, Clone)]
+pub struct FidelityOptions {
+    pub missions: usize,
+    pub seed: u64,
+}
+
+impl Default for FidelityOptions {
+    fn default() -> Self {
+        FidelityOptions {
+            missions: 6,
+            seed: 1,
+        }
+    }
+}
+
+/// Shapes of the missions, taken in turn: (UAVs, targets, domes).
+pub const SHAPES: [(usize, usize, usize); 2] = [(3, 6, 2), (4, 8, 3)];
+
+/// The methods compared, in the table's order.
+pub const METHODS: [&str; 5] = [
+    "article",
+    "flight_time",
+    "loop_article",
+    "loop_flight_time",
+    "optimal",
+];
+
+const HEADER: &str = "mission,uavs,targets,domes,legs,legs_failed,F_article,F_flight_time,F_loop_article,F_loop_flight_time,F_optimal,optimal_proven,rounds_loop_article,rounds_loop_flight_time";
+
+/// One mission's row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FidelityRow {
+    pub mission: String,
+    pub uavs: usize,
+    pub targets: usize,
+    pub domes: usize,
+    pub legs: usize,
+    pub legs_failed: usize,
+    /// F under flown times of each method of [`METHODS`]; `None` where its assignment needs
+    /// a leg GPM could not fly.
+    pub f: [Option<f64>; 5],
+    pub optimal_proven: bool,
+    pub rounds: [usize; 2],
+}
+
+impl FidelityRow {
+    fn csv(&self) -> String {
+        let f: Vec<String> = self
+            .f
+            .iter()
+            .map(|x| x.map_or(String::new(), |v| format!("{v:.3}")))
+            .collect();
+        format!(
+            "{},{},{},{},{},{},{},{},{},{}",
+            self.mission,
+            self.uavs,
+            self.targets,
+            self.domes,
+            self.legs,
+            self.legs_failed,
+            f.join(","),
+            self.optimal_proven,
+            self.rounds[0],
+            self.rounds[1]
+        )
+    }
+
+    fn parse(line: &str) -> Option<FidelityRow> {
+        let c: Vec<&str> = line.split(',').collect();
+        if c.len() != 14 {
+            return None;
+        }
+        let f = |s: &str| -> Option<Option<f64>> {
+            if s.is_empty() {
+                Some(None)
+            } else {
+                s.parse().ok().map(Some)
+            }
+        };
+        Some(FidelityRow {
+            mission: c[0].into(),
+            uavs: c[1].parse().ok()?,
+            targets: c[2].parse().ok()?,
+            domes: c[3].parse().ok()?,
+            legs: c[4].parse().ok()?,
+            legs_failed: c[5].parse().ok()?,
+            f: [f(c[6])?, f(c[7])?, f(c[8])?, f(c[9])?, f(c[10])?],
+            optimal_proven: c[11].parse().ok()?,
+            rounds: [c[12].parse().ok()?, c[13].parse().ok()?],
+        })
+    }
+}
+
+/// The seeded missions of a run.
+pub fn fidelity_missions(opts: &FidelityOptions) -> Vec<Mission> {
+    (0..opts.missions)
+        .map(|k| {
+            let (uavs, targets, obstacles) = SHAPES[k % SHAPES.len()];
+            random_mission(&RandomMissionSpec {
+                uavs,
+                targets,
+                obstacles,
+                seed: opts.seed + k as u64,
+            })
+        })
+        .collect()
+}
+
+/// F under `flown` of the assignment stage 2 picks on `edges`' own costs.
+fn hierarchy_f(
+    m: &Mission,
+    edges: &[Edge],
+    flown: &HashMap<usize, Option<f64>>,
+    opts: &PlanOptions,
+) -> Result<Option<f64>, ExperimentError> {
+    let a = assign(m, &CostTable::new(edges), opts.assign_time_limit_s, opts.seed)
+        .map_err(|e| ExperimentError::Plan(e.to_string()))?;
+    let routes: Vec<(u32, Vec<u32>)> = a
+        .routes
+        .iter()
+        .map(|r| (r.uav as u32, r.targets.iter().map(|&t| t as u32).collect()))
+        .collect();
+    Ok(evaluate_routes(m, &flown_table(edges, flown), &routes).objective)
+}
+
+/// F of the closed loop's chosen round on `edges`, flying from `flown`; and its rounds.
+fn loop_f(
+    m: &Mission,
+    edges: &[Edge],
+    flown: &HashMap<usize, Option<f64>>,
+    opts: &PlanOptions,
+) -> Result<(Option<f64>, usize), ExperimentError> {
+    let o = closed_loop(m, edges, opts, DEFAULT_ROUNDS, &mut |todo| {
+        todo.iter().map(|l| (l.edge, flown[&l.edge])).collect()
+    })
+    .map_err(|e| ExperimentError::Plan(e.to_string()))?;
+    let r = &o.refinement;
+    Ok((r.rounds[r.chosen_round].objective_flown_s, r.rounds.len()))
+}
+
+/// One mission: every feasible edge flown, then the five methods judged on the flown times.
+pub fn run_mission(
+    m: &Mission,
+    opts: &PlanOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<FidelityRow, ExperimentError> {
+    let edges = mission_graph(m);
+    let flown: HashMap<usize, Option<f64>> = edges
+        .par_iter()
+        .enumerate()
+        .filter(|(_, e)| e.result.is_ok())
+        .map(|(i, e)| {
+            let r = solve_planned_leg(m, 0, 0, e, opts);
+            progress();
+            let t = &r.trajectory;
+            (i, (t.status == "converged").then_some(t.t_f_s))
+        })
+        .collect();
+    let mut mb = m.clone();
+    mb.cost_model = CostModel::FlightTime;
+    let edges_b = mission_graph(&mb);
+    debug_assert!(edges.iter().zip(&edges_b).all(|(a, b)| a.spec == b.spec));
+    let (f_loop_a, rounds_a) = loop_f(m, &edges, &flown, opts)?;
+    let (f_loop_b, rounds_b) = loop_f(&mb, &edges_b, &flown, opts)?;
+    let best = assign(m, &flown_table(&edges, &flown), opts.assign_time_limit_s, opts.seed)
+        .map_err(|e| ExperimentError::Plan(e.to_string()))?;
+    Ok(FidelityRow {
+        mission: m.name.clone(),
+        uavs: m.uavs.len(),
+        targets: m.targets.len(),
+        domes: m.obstacles.len(),
+        legs: flown.len(),
+        legs_failed: flown.values().filter(|t| t.is_none()).count(),
+        f: [
+            hierarchy_f(m, &edges, &flown, opts)?,
+            hierarchy_f(&mb, &edges_b, &flown, opts)?,
+            f_loop_a,
+            f_loop_b,
+            Some(best.objective),
+        ],
+        optimal_proven: best.proven_optimal,
+        rounds: [rounds_a, rounds_b],
+    })
+}
+
+/// What the fidelity experiment wrote.
+#[derive(Debug, Clone)]
+pub struct FidelityReport {
+    pub files: Vec<PathBuf>,
+    pub rows: Vec<FidelityRow>,
+}
+
+/// Runs (or resumes: missions already in `out/fidelity.csv` are kept) the experiment.
+/// `progress(done, total)` counts legs flown.
+pub fn run_fidelity(
+    out: &Path,
+    opts: &FidelityOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<FidelityReport, ExperimentError> {
+    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    let file = out.join("fidelity.csv");
+    let mut rows: Vec<FidelityRow> = match std::fs::read_to_string(&file) {
+        Ok(t) => t.lines().skip(1).filter_map(FidelityRow::parse).collect(),
+        Err(_) => Vec::new(),
+    };
+    let missions = fidelity_missions(opts);
+    let todo: Vec<&Mission> = missions
+        .iter()
+        .filter(|m| !rows.iter().any(|r| r.mission == m.name))
+        .collect();
+    let total: usize = todo
+        .iter()
+        .map(|m| mission_graph_size(m))
+        .sum();
+    let done = AtomicUsize::new(0);
+    let tick = || progress(done.fetch_add(1, Ordering::SeqCst) + 1, total);
+    let plan = PlanOptions::default();
+    for m in todo {
+        rows.push(run_mission(m, &plan, &tick)?);
+        let mut text = format!("{HEADER}\n");
+        for r in &rows {
+            writeln!(text, "{}", r.csv()).expect("a String takes writes");
+        }
+        write_text(&file, &text)?;
+    }
+    rows.retain(|r| missions.iter().any(|m| m.name == r.mission));
+    let mut files = vec![file];
+    files.extend(write_summary(out, &rows)?);
+    Ok(FidelityReport { files, rows })
+}
+
+/// Edges of a mission's graph (an upper bound of the legs to fly: infeasible ones are not).
+fn mission_graph_size(m: &Mission) -> usize {
+    uavmp_paths::edge_specs(m).len()
+}
+
+/// Gap (%) of a method's F over the optimum on flown costs.
+fn gap(r: &FidelityRow, k: usize) -> Option<f64> {
+    Some((r.f[k]? / r.f[4]? - 1.0) * 100.0)
+}
+
+/// `summary.csv` (per method: missions it flew, mean and largest gap over the optimum, and
+/// how often it found it) and the figure of the gaps per mission.
+fn write_summary(out: &Path, rows: &[FidelityRow]) -> Result<Vec<PathBuf>, ExperimentError> {
+    let mut t = String::from("method,missions,flyable,gap_mean_pct,gap_max_pct,optimum_found\n");
+    for (k, name) in METHODS.iter().enumerate().take(4) {
+        let gaps: Vec<f64> = rows.iter().filter_map(|r| gap(r, k)).collect();
+        let mean = gaps.iter().sum::<f64>() / gaps.len().max(1) as f64;
+        let max = gaps.iter().copied().fold(0.0, f64::max);
+        let found = gaps.iter().filter(|g| g.abs() < 1e-6).count();
+        writeln!(
+            t,
+            "{name},{},{},{mean:.3},{max:.3},{found}",
+            rows.len(),
+            gaps.len()
+        )
+        .expect("a String takes writes");
+    }
+    let summary = out.join("summary.csv");
+    write_text(&summary, &t)?;
+    let panel = Panel {
+        title: "F under flown times over the optimum on flown costs".into(),
+        x_label: "mission".into(),
+        y_label: "gap (%)".into(),
+        markers: METHODS[..4]
+            .iter()
+            .enumerate()
+            .map(|(k, name)| Markers {
+                label: Some((*name).into()),
+                colour: PALETTE[k],
+                shape: [Shape::Square, Shape::Circle, Shape::HollowCircle, Shape::Cross][k],
+                points: rows
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, r)| gap(r, k).map(|g| (i as f64, g)))
+                    .collect(),
+            })
+            .collect(),
+        x_categories: Some(
+            rows.iter()
+                .map(|r| format!("{}x{}", r.uavs, r.targets))
+                .collect(),
+        ),
+        ..Panel::default()
+    };
+    let (svg, png) = write(
+        &Figure {
+            title: "Fidelity: the price of the hierarchy".into(),
+            rows: 1,
+            cols: 1,
+            panels: vec![panel],
+            width: 1000,
+            height: 600,
+        },
+        &out.join("fidelity-gap"),
+    )
+    .map_err(|e| ExperimentError::Plot(e.to_string()))?;
+    Ok(vec![summary, svg, png])
+}
