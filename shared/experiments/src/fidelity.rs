@@ -158,14 +158,15 @@ fn loop_f(
     Ok((r.rounds[r.chosen_round].objective_flown_s, r.rounds.len()))
 }
 
-/// One mission: every feasible edge flown, then the five methods judged on the flown times.
-pub fn run_mission(
+/// Flies every feasible edge of `m` (GPM from `opts.guess`): t_f by edge index, `None`
+/// where the leg did not converge.
+pub fn fly_all_edges(
     m: &Mission,
+    edges: &[Edge],
     opts: &PlanOptions,
     progress: &(dyn Fn() + Sync),
-) -> Result<FidelityRow, ExperimentError> {
-    let edges = mission_graph(m);
-    let flown: HashMap<usize, Option<f64>> = edges
+) -> HashMap<usize, Option<f64>> {
+    edges
         .par_iter()
         .enumerate()
         .filter(|(_, e)| e.result.is_ok())
@@ -175,7 +176,16 @@ pub fn run_mission(
             let t = &r.trajectory;
             (i, (t.status == "converged").then_some(t.t_f_s))
         })
-        .collect();
+        .collect()
+}
+
+/// One mission judged on its flown edges: the five methods' F under the flown times.
+pub fn judge_mission(
+    m: &Mission,
+    edges: &[Edge],
+    flown: &HashMap<usize, Option<f64>>,
+    opts: &PlanOptions,
+) -> Result<FidelityRow, ExperimentError> {
     let mut mb = m.clone();
     mb.cost_model = CostModel::FlightTime;
     let edges_b = mission_graph(&mb);
@@ -210,8 +220,64 @@ pub struct FidelityReport {
     pub rows: Vec<FidelityRow>,
 }
 
-/// Runs (or resumes: missions already in `out/fidelity.csv` are kept) the experiment.
-/// `progress(done, total)` counts legs flown.
+/// `legs.csv`: the flown t_f of every edge of every mission done (`mission,edge,t_f_s`,
+/// empty where the leg did not converge), so the methods can be judged again without
+/// flying.
+fn read_legs(path: &Path) -> HashMap<String, HashMap<usize, Option<f64>>> {
+    let mut out: HashMap<String, HashMap<usize, Option<f64>>> = HashMap::new();
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return out;
+    };
+    for line in text.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        if c.len() != 3 {
+            continue;
+        }
+        let Ok(edge) = c[1].parse::<usize>() else {
+            continue;
+        };
+        let t_f = if c[2].is_empty() {
+            None
+        } else {
+            match c[2].parse::<f64>() {
+                Ok(t) => Some(t),
+                Err(_) => continue,
+            }
+        };
+        out.entry(c[0].to_string()).or_default().insert(edge, t_f);
+    }
+    out
+}
+
+fn append_legs(
+    path: &Path,
+    mission: &str,
+    flown: &HashMap<usize, Option<f64>>,
+) -> Result<(), ExperimentError> {
+    use std::io::Write as _;
+    let new = !path.exists();
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| ExperimentError::io(path, e))?;
+    let mut text = String::new();
+    if new {
+        text.push_str("mission,edge,t_f_s\n");
+    }
+    let mut rows: Vec<_> = flown.iter().collect();
+    rows.sort_by_key(|(i, _)| **i);
+    for (i, t) in rows {
+        let t = t.map_or(String::new(), |t| format!("{t:.9}"));
+        writeln!(text, "{mission},{i},{t}").expect("a String takes writes");
+    }
+    f.write_all(text.as_bytes())
+        .map_err(|e| ExperimentError::io(path, e))
+}
+
+/// Runs (or resumes: missions already in `out/fidelity.csv` are kept; legs already in
+/// `out/legs.csv` are not flown again) the experiment. `progress(done, total)` counts legs
+/// flown.
 pub fn run_fidelity(
     out: &Path,
     opts: &FidelityOptions,
@@ -235,8 +301,20 @@ pub fn run_fidelity(
     let done = AtomicUsize::new(0);
     let tick = || progress(done.fetch_add(1, Ordering::SeqCst) + 1, total);
     let plan = PlanOptions::default();
+    let legs_file = out.join("legs.csv");
+    let cached = read_legs(&legs_file);
     for m in todo {
-        rows.push(run_mission(m, &plan, &tick)?);
+        let edges = mission_graph(m);
+        let feasible = edges.iter().filter(|e| e.result.is_ok()).count();
+        let flown = match cached.get(&m.name) {
+            Some(f) if f.len() == feasible => f.clone(),
+            _ => {
+                let f = fly_all_edges(m, &edges, &plan, &tick);
+                append_legs(&legs_file, &m.name, &f)?;
+                f
+            }
+        };
+        rows.push(judge_mission(m, &edges, &flown, &plan)?);
         let mut text = format!("{HEADER}\n");
         for r in &rows {
             writeln!(text, "{}", r.csv()).expect("a String takes writes");
@@ -244,7 +322,7 @@ pub fn run_fidelity(
         write_text(&file, &text)?;
     }
     rows.retain(|r| missions.iter().any(|m| m.name == r.mission));
-    let mut files = vec![file];
+    let mut files = vec![file, legs_file];
     files.extend(write_summary(out, &rows)?);
     Ok(FidelityReport { files, rows })
 }

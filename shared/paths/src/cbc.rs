@@ -51,6 +51,52 @@ pub fn plan(
     obstacles: &[Obstacle],
     aircraft: &Aircraft,
 ) -> Result<PlannedPath, NoPath> {
+    plan_words(from, to, obstacles, aircraft, &|_| true)
+}
+
+/// End arcs of more than this (rad) are obtuse: the article's classes, and where the
+/// optimum often turns the other way (docs/method.md "Both turn directions").
+pub const OBTUSE_ARC_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The shortest feasible path whose every obtuse end arc of `primary` turns the other way
+/// (its first letter, its last, or both flipped); `None` when `primary` has no obtuse end arc
+/// or no such path is clear.
+pub fn plan_other_turns(
+    from: &StateRad,
+    to: &StateRad,
+    obstacles: &[Obstacle],
+    aircraft: &Aircraft,
+    primary: &PlannedPath,
+) -> Option<PlannedPath> {
+    let pieces = &primary.path.horizontal.pieces;
+    let obtuse = |p: Option<&Piece>| match p {
+        // Whole helix turns do not count (as in the classes of crate::classes).
+        Some(Piece::Arc { radius, length, .. }) => {
+            (length / radius) % std::f64::consts::TAU > OBTUSE_ARC_RAD
+        }
+        _ => false,
+    };
+    let (first, last) = (obtuse(pieces.first()), obtuse(pieces.last()));
+    if !first && !last {
+        return None;
+    }
+    let letters: Vec<char> = primary.word.chars().collect();
+    let (l0, l2) = (*letters.first()?, *letters.last()?);
+    let allowed = move |w: Word| {
+        let name: Vec<char> = w.name().chars().collect();
+        (!first || name[0] != l0) && (!last || name[2] != l2)
+    };
+    plan_words(from, to, obstacles, aircraft, &allowed).ok()
+}
+
+/// [`plan`] over the Dubins words `allowed` admits.
+fn plan_words(
+    from: &StateRad,
+    to: &StateRad,
+    obstacles: &[Obstacle],
+    aircraft: &Aircraft,
+    allowed: &dyn Fn(Word) -> bool,
+) -> Result<PlannedPath, NoPath> {
     let (p0, p1) = (pose(from), pose(to));
     let r_h = aircraft.r_h_m;
     let build =
@@ -66,6 +112,7 @@ pub fn plan(
     };
     let mut dubins_paths: Vec<(Word, Path3)> = dubins::all_paths(&p0, &p1, r_h)
         .iter()
+        .filter(|d| allowed(d.word))
         .filter_map(|d| {
             loop_back(HorizontalPath::from_dubins(d))
                 .and_then(build)

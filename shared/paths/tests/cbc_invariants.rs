@@ -151,6 +151,30 @@ proptest! {
         }
     }
 
+    /// The other turn direction of an obtuse end arc: planned only where there is one, its
+    /// letters differ at every obtuse end, it keeps every invariant, and it is no shorter
+    /// than stage 1's path (the shortest of all words).
+    #[test]
+    fn the_other_turn_direction_flips_every_obtuse_end((a, b, obstacles) in arb_case()) {
+        let ac = Aircraft::default();
+        let Ok(p) = plan(&a, &b, &obstacles, &ac) else { return Ok(()) };
+        let obtuse = uavmp_paths::guess::end_arc_turns(&p).map(|t| t > FRAC_PI_2);
+        let other = uavmp_paths::cbc::plan_other_turns(&a, &b, &obstacles, &ac, &p);
+        if !obtuse[0] && !obtuse[1] {
+            prop_assert!(other.is_none());
+            return Ok(());
+        }
+        if let Some(o) = other {
+            let (w, v): (Vec<char>, Vec<char>) = (p.word.chars().collect(), o.word.chars().collect());
+            prop_assert!(!obtuse[0] || w[0] != v[0], "{} -> {}", p.word, o.word);
+            prop_assert!(!obtuse[1] || w[2] != v[2], "{} -> {}", p.word, o.word);
+            prop_assert!(o.length_m() >= p.length_m() - 1e-6);
+            if let Err(msg) = check_invariants(&o, &a, &b, &obstacles, &ac) {
+                prop_assert!(false, "{} ({}): {}", o.word, o.avoids_obstacles, msg);
+            }
+        }
+    }
+
     #[test]
     fn steep_climbs_get_helix_turns(dh in 3000.0..7000.0f64, dist in 6000.0..20000.0f64, c in -180.0..180.0f64) {
         let ac = Aircraft::default();
