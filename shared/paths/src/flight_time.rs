@@ -8,9 +8,10 @@
 //! whose tightest turn is that tight. A speed change that does not fit in the path is flown
 //! on extra loops (its time counts); a leg whose specific energy h + V²/2g must change faster
 //! than full thrust or the drag of a hard turn allow takes that time instead. The estimate is
-//! the fastest of the radii.
+//! the fastest of the radii, each with the path whose obtuse end arcs turn the other way
+//! (`cbc::plan_other_turns`) as a second candidate.
 
-use crate::cbc::{NoPath, PlannedPath, plan};
+use crate::cbc::{NoPath, PlannedPath, plan, plan_other_turns};
 use uavmp_model::aircraft::RHO0_KGPM3;
 use uavmp_model::{Aircraft, Obstacle, StateRad, air_density};
 
@@ -216,13 +217,18 @@ pub fn flight_time(
                 continue;
             }
         };
-        let t = profile_time(ac, &path, from.v, to.v).max(energy);
-        if best.as_ref().is_none_or(|b| t < b.time_s) {
-            best = Some(FlightTime {
-                time_s: t,
-                turn_radius_m: r,
-                path,
-            });
+        // Where an end arc is obtuse the optimum often turns the other way there
+        // (docs/method.md "Both turn directions"): that path is a candidate too.
+        let other = plan_other_turns(from, to, obstacles, &at, &path);
+        for path in std::iter::once(path).chain(other) {
+            let t = profile_time(ac, &path, from.v, to.v).max(energy);
+            if best.as_ref().is_none_or(|b| t < b.time_s) {
+                best = Some(FlightTime {
+                    time_s: t,
+                    turn_radius_m: r,
+                    path,
+                });
+            }
         }
     }
     best.ok_or_else(|| {

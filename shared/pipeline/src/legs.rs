@@ -5,13 +5,12 @@
 
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-use uavmp_gpm::{InitialGuess, LegOptions, LegSolution, Trajectory, solve_leg, solve_leg_from_best};
+use uavmp_gpm::{InitialGuess, LegOptions, LegSolution, Trajectory, solve_leg};
 use uavmp_model::{
     Aircraft, AircraftOverrides, CONTROL_NAMES, InputError, Obstacle, PathRequest, Problem,
     STATE_NAMES, State, StateRad, parse_json,
 };
 use uavmp_paths::PlannedPath;
-use uavmp_paths::cbc::plan_other_turns;
 use uavmp_paths::guess::{GuessKind, TimedGuess, build};
 
 /// The LEG request file of `uavmp leg`.
@@ -159,10 +158,6 @@ pub struct LegOutput {
     /// planned again with wider turns: their radius (m).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub guess_turn_radius_m: Option<f64>,
-    /// Present when the CBC path has an obtuse end arc, so the path turning the other way
-    /// there was also tried on the coarse mesh: true when the trajectory started from it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub guess_other_turns: Option<bool>,
     pub mesh: String,
     pub state_names: [&'static str; 8],
     pub control_names: [&'static str; 3],
@@ -200,9 +195,6 @@ pub struct LegRun {
     /// The turn radius (m) the CBC path of `guess` was planned on again when the leg did not
     /// converge from stage 1's (`WIDER_TURNS`); None when it started from stage 1's.
     pub guess_turn_radius_m: Option<f64>,
-    /// Where the CBC path has an obtuse end arc and the other turn direction was tried too:
-    /// whether the trajectory started from that other one.
-    pub other_turns: Option<bool>,
 }
 
 /// Solves one leg from the guess of `kind` (the CBC path `cbc` is reused for CI/CR when given).
@@ -239,29 +231,12 @@ pub fn solve_leg_with(
     opts: &LegOptions,
 ) -> LegRun {
     let t0 = Instant::now();
-    // CI and CR with an obtuse end arc: also the CBC path turning the other way there, each
-    // on the coarse mesh, the better continued (docs/method.md "Both turn directions").
-    let other = matches!(guess.kind, GuessKind::Ci | GuessKind::Cr)
-        .then(|| {
-            let primary = uavmp_paths::plan(from, to, obstacles, aircraft).ok()?;
-            let alt = plan_other_turns(from, to, obstacles, aircraft, &primary)?;
-            build(guess.kind, from, to, obstacles, aircraft, Some(&alt)).ok()
-        })
-        .flatten();
-    let mut starts = vec![to_gpm_guess(&guess)];
-    starts.extend(other.as_ref().map(to_gpm_guess));
-    let solution = solve_leg_from_best(aircraft, from, to, obstacles, &starts, opts);
-    let other_turns = other.is_some().then_some(solution.start_guess == 1);
-    let guess = match (solution.start_guess, other) {
-        (1, Some(g)) => g,
-        _ => guess,
-    };
+    let solution = solve_leg(aircraft, from, to, obstacles, &to_gpm_guess(&guess), opts);
     let mut run = LegRun {
         guess,
         solution,
         solve_ms: 0.0,
         guess_turn_radius_m: None,
-        other_turns,
     };
     if !run.solution.is_converged() && matches!(run.guess.kind, GuessKind::Ci | GuessKind::Cr) {
         let tightest = aircraft
@@ -287,7 +262,6 @@ pub fn solve_leg_with(
                     solution: s,
                     solve_ms: 0.0,
                     guess_turn_radius_m: Some(wide.r_h_m),
-                    other_turns: None,
                 };
                 break;
             }
@@ -325,7 +299,6 @@ impl LegRun {
             guess_duration_s: self.guess.duration_s(),
             guess_length_m: self.guess.length_m,
             guess_turn_radius_m: self.guess_turn_radius_m,
-            guess_other_turns: self.other_turns,
             mesh: format!(
                 "{} intervals × {} LG points",
                 s.gpm.intervals.len(),
