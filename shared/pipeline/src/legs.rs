@@ -231,6 +231,25 @@ pub fn solve_leg_with(
     opts: &LegOptions,
 ) -> LegRun {
     let t0 = Instant::now();
+    // Every guess of a leg is solved on the mesh CI's would get (its CBC path's duration), so
+    // that their t_f compare: on their own shorter meshes SI and BI "beat" CI by > 0.1 s
+    // through the coarser discretisation (docs/results.md "Both turn directions").
+    let same_mesh;
+    let opts = match (guess.kind, opts.mesh_duration_s) {
+        (GuessKind::Si | GuessKind::Bi | GuessKind::Vi, None) => {
+            match build(GuessKind::Ci, from, to, obstacles, aircraft, None) {
+                Ok(ci) => {
+                    same_mesh = LegOptions {
+                        mesh_duration_s: Some(ci.duration_s()),
+                        ..opts.clone()
+                    };
+                    &same_mesh
+                }
+                Err(_) => opts,
+            }
+        }
+        _ => opts,
+    };
     let solution = solve_leg(aircraft, from, to, obstacles, &to_gpm_guess(&guess), opts);
     let mut run = LegRun {
         guess,

@@ -32,6 +32,9 @@ pub struct LegOptions {
     /// The guessed duration is stretched by this factor when sizing the mesh, because
     /// guesses (SI above all) underestimate how long the turns take.
     pub duration_margin: f64,
+    /// The duration the meshes are sized for; None: the guess's. The pipeline sets its CBC
+    /// path's, so that every guess of a leg is solved on the same mesh and their t_f compare.
+    pub mesh_duration_s: Option<f64>,
     pub obstacle_margin_m: f64,
     /// Solve first on a coarse mesh (intervals at most this long, same points per interval)
     /// and start the real mesh from that solution instead of the guess (from the guess
@@ -56,6 +59,7 @@ impl Default for LegOptions {
             max_interval_s: 10.0,
             min_intervals: 4,
             duration_margin: 1.1,
+            mesh_duration_s: None,
             obstacle_margin_m: 50.0,
             // With the interior point the coarse start costs little (median 505 vs 486 ms on
             // the article's and 30 random legs from CI) and keeps legs such as BAWO:75 of
@@ -295,11 +299,12 @@ pub fn solve_leg_from_best(
     let mut best: Option<(bool, f64, AircraftLeg, Mesh, Guess, usize)> = None;
     for (index, guess) in guesses.iter().enumerate() {
         let leg = leg_for(aircraft, start, end, obstacles, guess, opts);
-        let mesh = opts.mesh_for(guess.duration_s());
+        let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
+        let mesh = opts.mesh_for(duration);
         let mut first = guess.to_guess();
         let mut key = (false, f64::INFINITY);
         if let Some(h) = opts.coarse_start_interval_s {
-            let k = (guess.duration_s() * opts.duration_margin / h).ceil() as usize;
+            let k = (duration * opts.duration_margin / h).ceil() as usize;
             let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
             if cm.intervals() < mesh.intervals() {
                 let c = opts.solve_mesh(&leg, &cm, &first, &fast);
