@@ -271,7 +271,10 @@ pub fn plan(
             f.stop,
             f.chosen_round + 1
         );
-        println!("  {:>5} {:<40} {:>13} {:>11} {:>5}", "round", "routes", "F assigned s", "F flown s", "legs");
+        println!(
+            "  {:>5} {:<40} {:>13} {:>11} {:>5}",
+            "round", "routes", "F assigned s", "F flown s", "legs"
+        );
         for (k, round) in f.rounds.iter().enumerate() {
             let routes: Vec<String> = round
                 .routes

@@ -203,7 +203,7 @@ fn main() -> ExitCode {
             refine.then_some(refine_rounds),
             &exports,
         )
-            .and_then(|all| commands::partial(all, allow_partial)),
+        .and_then(|all| commands::partial(all, allow_partial)),
         Command::Export {
             result,
             format,

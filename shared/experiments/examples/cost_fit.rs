@@ -14,12 +14,26 @@ fn main() {
     let mut legs = Vec::new();
     for (ci, c) in LegClass::ALL.iter().enumerate() {
         for (k, l) in random_legs(*c, 200, 1, &ac).into_iter().enumerate() {
-            legs.push((ci * 200 + k, c.name().to_string(), l.from, l.to, l.obstacles, "random"));
+            legs.push((
+                ci * 200 + k,
+                c.name().to_string(),
+                l.from,
+                l.to,
+                l.obstacles,
+                "random",
+            ));
         }
     }
     for (ci, c) in HardKind::ALL.iter().enumerate() {
         for (k, l) in hard_legs(*c, 100, 1, &ac).into_iter().enumerate() {
-            legs.push((ci * 100 + k, c.name().to_string(), l.from, l.to, l.obstacles, "hard"));
+            legs.push((
+                ci * 100 + k,
+                c.name().to_string(),
+                l.from,
+                l.to,
+                l.obstacles,
+                "hard",
+            ));
         }
     }
     let rs = read_samples(Path::new("docs/results/random-flown/samples.csv")).unwrap();
@@ -28,13 +42,27 @@ fn main() {
     let t0 = std::time::Instant::now();
     for (id, class, from, to, obs, study) in &legs {
         let set = if *study == "random" { &rs } else { &hs };
-        let Some(s) = set.iter().find(|s| s.leg == *id && s.converged()) else { continue };
-        let Ok(p) = uavmp_paths::plan(from, to, obs, &ac) else { continue };
+        let Some(s) = set.iter().find(|s| s.leg == *id && s.converged()) else {
+            continue;
+        };
+        let Ok(p) = uavmp_paths::plan(from, to, obs, &ac) else {
+            continue;
+        };
         let art = p.length_m() / (0.5 * (from.v + to.v));
         let ft = flight_time(from, to, obs, &ac).unwrap();
-        rows.push((class.clone(), art / s.t_f_s, ft.time_s / s.t_f_s, ft.turn_radius_m, s.t_f_s));
+        rows.push((
+            class.clone(),
+            art / s.t_f_s,
+            ft.time_s / s.t_f_s,
+            ft.turn_radius_m,
+            s.t_f_s,
+        ));
     }
-    eprintln!("{} legs in {:.1} ms", rows.len(), t0.elapsed().as_secs_f64() * 1e3);
+    eprintln!(
+        "{} legs in {:.1} ms",
+        rows.len(),
+        t0.elapsed().as_secs_f64() * 1e3
+    );
     let mut classes: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
     classes.dedup();
     classes.push("ALL".into());
@@ -44,8 +72,19 @@ fn main() {
             v.sort_by(f64::total_cmp);
             let n = v.len();
             let within = v.iter().filter(|x| (**x - 1.0).abs() <= 0.05).count() as f64 / n as f64;
-            format!("p5 {:.3} p50 {:.3} p95 {:.3} within5% {:.1}%", v[n / 20], v[n / 2], v[n * 19 / 20], within * 100.0)
+            format!(
+                "p5 {:.3} p50 {:.3} p95 {:.3} within5% {:.1}%",
+                v[n / 20],
+                v[n / 2],
+                v[n * 19 / 20],
+                within * 100.0
+            )
         };
-        println!("{c:5} n={:4} article: {}   flight: {}", sel.len(), q(sel.iter().map(|r| r.1).collect()), q(sel.iter().map(|r| r.2).collect()));
+        println!(
+            "{c:5} n={:4} article: {}   flight: {}",
+            sel.len(),
+            q(sel.iter().map(|r| r.1).collect()),
+            q(sel.iter().map(|r| r.2).collect())
+        );
     }
 }

@@ -11,23 +11,37 @@ use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::{GuessKind, build};
 
 fn main() {
-    let n: usize = std::env::args().nth(1).map_or(40, |s| s.parse().expect("N: a count"));
+    let n: usize = std::env::args()
+        .nth(1)
+        .map_or(40, |s| s.parse().expect("N: a count"));
     let ac = Aircraft::default();
     let opts = LegOptions::default();
-    println!("class legs si_beats_ci(a) si_beats_ci(b) bi_beats_ci(a) bi_beats_ci(b) ci_beats_si(a) ci_beats_si(b)");
+    println!(
+        "class legs si_beats_ci(a) si_beats_ci(b) bi_beats_ci(a) bi_beats_ci(b) ci_beats_si(a) ci_beats_si(b)"
+    );
     for c in [LegClass::ALL[1], LegClass::ALL[4], LegClass::ALL[5]] {
         let rows: Vec<[i32; 6]> = random_legs(c, n, 1, &ac)
             .par_iter()
             .map(|l| {
                 let solve = |kind, o: &LegOptions| {
                     let g = build(kind, &l.from, &l.to, &l.obstacles, &ac, None).ok()?;
-                    let ig = InitialGuess { t_s: g.t_s.clone(), states: g.states.clone(), controls: None };
+                    let ig = InitialGuess {
+                        t_s: g.t_s.clone(),
+                        states: g.states.clone(),
+                        controls: None,
+                    };
                     let s = solve_leg(&ac, &l.from, &l.to, &l.obstacles, &ig, o);
-                    s.is_converged().then_some((s.gpm.t_f, g.t_s[g.t_s.len() - 1] - g.t_s[0]))
+                    s.is_converged()
+                        .then_some((s.gpm.t_f, g.t_s[g.t_s.len() - 1] - g.t_s[0]))
                 };
                 let mut r = [0; 6];
-                let Some((ci, ci_dur)) = solve(GuessKind::Ci, &opts) else { return r };
-                let same = LegOptions { min_intervals: opts.mesh_for(ci_dur).intervals(), ..opts.clone() };
+                let Some((ci, ci_dur)) = solve(GuessKind::Ci, &opts) else {
+                    return r;
+                };
+                let same = LegOptions {
+                    min_intervals: opts.mesh_for(ci_dur).intervals(),
+                    ..opts.clone()
+                };
                 for (k, kind) in [GuessKind::Si, GuessKind::Bi].into_iter().enumerate() {
                     let a = solve(kind, &opts).map(|x| x.0);
                     let b = solve(kind, &same).map(|x| x.0);
@@ -42,6 +56,16 @@ fn main() {
             })
             .collect();
         let s = |k: usize| rows.iter().map(|r| r[k]).sum::<i32>();
-        println!("{} {} {} {} {} {} {} {}", c.name(), rows.len(), s(0), s(1), s(2), s(3), s(4), s(5));
+        println!(
+            "{} {} {} {} {} {} {} {}",
+            c.name(),
+            rows.len(),
+            s(0),
+            s(1),
+            s(2),
+            s(3),
+            s(4),
+            s(5)
+        );
     }
 }

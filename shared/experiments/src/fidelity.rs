@@ -133,8 +133,13 @@ fn hierarchy_f(
     flown: &HashMap<usize, Option<f64>>,
     opts: &PlanOptions,
 ) -> Result<Option<f64>, ExperimentError> {
-    let a = assign(m, &CostTable::new(edges), opts.assign_time_limit_s, opts.seed)
-        .map_err(|e| ExperimentError::Plan(e.to_string()))?;
+    let a = assign(
+        m,
+        &CostTable::new(edges),
+        opts.assign_time_limit_s,
+        opts.seed,
+    )
+    .map_err(|e| ExperimentError::Plan(e.to_string()))?;
     let routes: Vec<(u32, Vec<u32>)> = a
         .routes
         .iter()
@@ -192,8 +197,13 @@ pub fn judge_mission(
     debug_assert!(edges.iter().zip(&edges_b).all(|(a, b)| a.spec == b.spec));
     let (f_loop_a, rounds_a) = loop_f(m, &edges, &flown, opts)?;
     let (f_loop_b, rounds_b) = loop_f(&mb, &edges_b, &flown, opts)?;
-    let best = assign(m, &flown_table(&edges, &flown), opts.assign_time_limit_s, opts.seed)
-        .map_err(|e| ExperimentError::Plan(e.to_string()))?;
+    let best = assign(
+        m,
+        &flown_table(&edges, &flown),
+        opts.assign_time_limit_s,
+        opts.seed,
+    )
+    .map_err(|e| ExperimentError::Plan(e.to_string()))?;
     Ok(FidelityRow {
         mission: m.name.clone(),
         uavs: m.uavs.len(),
@@ -294,10 +304,7 @@ pub fn run_fidelity(
         .iter()
         .filter(|m| !rows.iter().any(|r| r.mission == m.name))
         .collect();
-    let total: usize = todo
-        .iter()
-        .map(|m| mission_graph_size(m))
-        .sum();
+    let total: usize = todo.iter().map(|m| mission_graph_size(m)).sum();
     let done = AtomicUsize::new(0);
     let tick = || progress(done.fetch_add(1, Ordering::SeqCst) + 1, total);
     let plan = PlanOptions::default();
@@ -366,7 +373,12 @@ fn write_summary(out: &Path, rows: &[FidelityRow]) -> Result<Vec<PathBuf>, Exper
             .map(|(k, name)| Markers {
                 label: Some((*name).into()),
                 colour: PALETTE[k],
-                shape: [Shape::Square, Shape::Circle, Shape::HollowCircle, Shape::Cross][k],
+                shape: [
+                    Shape::Square,
+                    Shape::Circle,
+                    Shape::HollowCircle,
+                    Shape::Cross,
+                ][k],
                 points: rows
                     .iter()
                     .enumerate()

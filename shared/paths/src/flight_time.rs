@@ -94,12 +94,23 @@ fn profile_time(ac: &Aircraft, path: &PlannedPath, v0: f64, v1: f64) -> f64 {
                 - std::f64::consts::PI;
             // The climb is left to the energy bound: the optimum climbs at its own pace.
             let _ = dz / ds;
-            (ds, 0.5 * (w[0].p[2] + w[1].p[2]), 0.0, (dpsi / dh.max(1e-9)).abs())
+            (
+                ds,
+                0.5 * (w[0].p[2] + w[1].p[2]),
+                0.0,
+                (dpsi / dh.max(1e-9)).abs(),
+            )
         })
         .collect();
     let cap: Vec<f64> = seg
         .iter()
-        .map(|&(_, h, _, k)| if k > 1e-7 { speed_cap(ac, 1.0 / k, h) } else { ac.speed_max_mps })
+        .map(|&(_, h, _, k)| {
+            if k > 1e-7 {
+                speed_cap(ac, 1.0 / k, h)
+            } else {
+                ac.speed_max_mps
+            }
+        })
         .collect();
     // Node caps: the tighter of the two intervals; the ends keep their own speeds.
     let mut v = vec![0.0; n];
@@ -118,7 +129,9 @@ fn profile_time(ac: &Aircraft, path: &PlannedPath, v0: f64, v1: f64) -> f64 {
         let (ds, h, sg, k) = seg[i];
         let load = (1.0 + (v[i] * v[i] * k / g).powi(2)).sqrt();
         let a = (thrust_n(ac, h, ac.throttle_max) - drag_n(ac, v[i], h, load)) / m - g * sg;
-        let next = (v[i] * v[i] + 2.0 * a * ds).max(ac.speed_min_mps.powi(2)).sqrt();
+        let next = (v[i] * v[i] + 2.0 * a * ds)
+            .max(ac.speed_min_mps.powi(2))
+            .sqrt();
         v[i + 1] = v[i + 1].min(next);
     }
     let reached = v[n - 1];
@@ -172,8 +185,8 @@ pub fn energy_time(ac: &Aircraft, from: &StateRad, to: &StateRad) -> f64 {
         let rate = if de > 0.0 {
             (0..=10)
                 .map(|j| {
-                    let v = ac.speed_min_mps
-                        + (ac.speed_max_mps - ac.speed_min_mps) * j as f64 / 10.0;
+                    let v =
+                        ac.speed_min_mps + (ac.speed_max_mps - ac.speed_min_mps) * j as f64 / 10.0;
                     (thrust_n(ac, h, ac.throttle_max) - drag_n(ac, v, h, 1.0)) * v / weight
                 })
                 .fold(0.0, f64::max)

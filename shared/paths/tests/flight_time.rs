@@ -21,7 +21,10 @@ fn level(x: f64, y: f64, h: f64, v: f64, course_deg: f64) -> StateRad {
 #[test]
 fn straight_leg_at_top_speed_takes_its_length_over_v_max() {
     let ac = Aircraft::default();
-    let (a, b) = (level(0.0, 0.0, 4000.0, 300.0, 0.0), level(0.0, 30e3, 4000.0, 300.0, 0.0));
+    let (a, b) = (
+        level(0.0, 0.0, 4000.0, 300.0, 0.0),
+        level(0.0, 30e3, 4000.0, 300.0, 0.0),
+    );
     let f = flight_time(&a, &b, &[], &ac).unwrap();
     assert!((f.time_s - 100.0).abs() < 1e-6, "{}", f.time_s);
 }
@@ -60,9 +63,16 @@ fn straight_speed_changes_match_an_independent_integration() {
     let length = 80e3;
     assert!(s_up + s_down < length);
     let expected = t_up + t_down + (length - s_up - s_down) / 300.0;
-    let (a, b) = (level(0.0, 0.0, h, 200.0, 90.0), level(length, 0.0, h, 200.0, 90.0));
+    let (a, b) = (
+        level(0.0, 0.0, h, 200.0, 90.0),
+        level(length, 0.0, h, 200.0, 90.0),
+    );
     let f = flight_time(&a, &b, &[], &ac).unwrap();
-    assert!((f.time_s / expected - 1.0).abs() < 0.005, "{} vs {expected}", f.time_s);
+    assert!(
+        (f.time_s / expected - 1.0).abs() < 0.005,
+        "{} vs {expected}",
+        f.time_s
+    );
 }
 
 #[test]
@@ -70,7 +80,10 @@ fn tightest_turn_grows_with_speed_past_the_lift_limit() {
     let ac = Aircraft::default();
     // Roll-limited (n = 2) at 300 m/s: V²/(g√3).
     let r = turn_radius_at(&ac, 300.0, 4000.0);
-    assert!((r - 300.0f64.powi(2) / (ac.gravity_mps2 * 3f64.sqrt())).abs() < 1e-6, "{r}");
+    assert!(
+        (r - 300.0f64.powi(2) / (ac.gravity_mps2 * 3f64.sqrt())).abs() < 1e-6,
+        "{r}"
+    );
     assert!(turn_radius_at(&ac, 250.0, 4000.0) < r);
 }
 

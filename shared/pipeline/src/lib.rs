@@ -14,5 +14,5 @@ pub use plan::{
     Assigned, GeodeticSamples, LegResult, MissionResult, PlanHead, PlanOptions, PlannedLeg,
     Timings, assign_mission, plan_head, plan_leg_edge, plan_mission, solve_planned_leg,
 };
-pub use refine::{Refinement, RefineRound, plan_mission_refined};
 pub use received::{ReceivedCheck, check_received_leg};
+pub use refine::{RefineRound, Refinement, plan_mission_refined};

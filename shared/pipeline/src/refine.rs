@@ -6,8 +6,8 @@
 
 use crate::assignment::{CostTable, evaluate_routes};
 use crate::plan::{
-    LegResult, MissionResult, PlanError, PlanOptions, PlannedLeg, Timings, assign_mission,
-    legs_of, solve_planned_leg,
+    LegResult, MissionResult, PlanError, PlanOptions, PlannedLeg, Timings, assign_mission, legs_of,
+    solve_planned_leg,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -141,7 +141,12 @@ fn planned_legs(
 ) -> Vec<PlannedLeg> {
     legs.iter()
         .map(|&(uav, idx, from, to)| {
-            let ty = &m.uavs.iter().find(|u| u.id == uav).expect("a mission UAV").aircraft;
+            let ty = &m
+                .uavs
+                .iter()
+                .find(|u| u.id == uav)
+                .expect("a mission UAV")
+                .aircraft;
             PlannedLeg {
                 uav,
                 index: idx,
@@ -181,7 +186,12 @@ pub fn plan_mission_refined(
         t_legs_ms += t1.elapsed().as_secs_f64() * 1e3;
         let t_f = legs
             .iter()
-            .map(|(e, l)| (*e, (l.trajectory.status == "converged").then_some(l.trajectory.t_f_s)))
+            .map(|(e, l)| {
+                (
+                    *e,
+                    (l.trajectory.status == "converged").then_some(l.trajectory.t_f_s),
+                )
+            })
             .collect();
         solved.extend(legs);
         t_f
@@ -189,7 +199,12 @@ pub fn plan_mission_refined(
     let f = &outcome.refinement;
     // C_i of the chosen routes: flown t_f, and the estimate of a leg that failed.
     let table = CostTable::from_costs(edges.iter().enumerate().map(|(i, e)| {
-        let cost = outcome.flown.get(&i).copied().flatten().or_else(|| e.cost_s());
+        let cost = outcome
+            .flown
+            .get(&i)
+            .copied()
+            .flatten()
+            .or_else(|| e.cost_s());
         (e.spec.from, e.spec.to, e.spec.aircraft.as_str(), cost)
     }));
     let assignment = assign_routes(m, &table, &f.rounds[f.chosen_round].routes);

@@ -31,7 +31,12 @@ fn the_closed_loop_moves_the_target_to_the_uav_that_can_fly_it() {
             .filter(|l| l.uav as i64 == route.uav)
             .map(|l| l.trajectory.t_f_s)
             .sum();
-        assert!((route.cost - flown).abs() < 1e-9, "UAV {}: {} vs {flown}", route.uav, route.cost);
+        assert!(
+            (route.cost - flown).abs() < 1e-9,
+            "UAV {}: {} vs {flown}",
+            route.uav,
+            route.cost
+        );
     }
     let f2 = f.rounds[1].objective_flown_s.unwrap();
     assert!((r.assignment.objective - f2).abs() < 1e-9);

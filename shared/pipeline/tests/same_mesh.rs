@@ -19,7 +19,10 @@ fn the_straight_line_guess_is_solved_on_the_cbc_paths_mesh() {
     let (si, ci) = (guess(GuessKind::Si), guess(GuessKind::Ci));
     let own = opts.mesh_for(si.duration_s()).intervals();
     let cbc = opts.mesh_for(ci.duration_s()).intervals();
-    assert!(own < cbc, "the leg must tell the meshes apart: {own} vs {cbc} intervals");
+    assert!(
+        own < cbc,
+        "the leg must tell the meshes apart: {own} vs {cbc} intervals"
+    );
     let solve = |kind| {
         solve_leg_from(kind, &leg.from, &leg.to, &leg.obstacles, &ac, None, &opts)
             .unwrap()
@@ -30,6 +33,12 @@ fn the_straight_line_guess_is_solved_on_the_cbc_paths_mesh() {
     // The mesh solved last (a refinement multiplies the same count by 1.5).
     let k = |n: usize| [n, (n as f64 * 1.5).ceil() as usize];
     let (ks, kc) = (s.gpm.intervals.len(), c.gpm.intervals.len());
-    assert!(k(cbc).contains(&ks), "SI solved on {ks} intervals, CI's mesh has {cbc}");
-    assert!(k(cbc).contains(&kc), "CI solved on {kc} intervals, its mesh has {cbc}");
+    assert!(
+        k(cbc).contains(&ks),
+        "SI solved on {ks} intervals, CI's mesh has {cbc}"
+    );
+    assert!(
+        k(cbc).contains(&kc),
+        "CI solved on {kc} intervals, its mesh has {cbc}"
+    );
 }

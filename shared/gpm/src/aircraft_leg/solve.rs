@@ -322,7 +322,11 @@ pub fn solve_leg_from_best(
                     None => coarse_stats = Some(c.stats.clone()),
                 }
                 if guesses.len() > 1 {
-                    tracing::debug!("coarse start from a guess: {:?}, t_f {:.3}", c.status, c.t_f);
+                    tracing::debug!(
+                        "coarse start from a guess: {:?}, t_f {:.3}",
+                        c.status,
+                        c.t_f
+                    );
                 }
             }
         }
