@@ -3,7 +3,7 @@
 //! (docs/results/hard), the article's estimate / t_f and the flight-time model's, per class.
 //! `cargo run --release -p uavmp-experiments --example cost_fit`
 use std::path::Path;
-use uavmp_experiments::random::read_samples;
+use uavmp_experiments::random::{numbered, read_samples};
 use uavmp_model::Aircraft;
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::flight_time::flight_time;
@@ -11,38 +11,21 @@ use uavmp_paths::hard::{HardKind, hard_legs};
 
 fn main() {
     let ac = Aircraft::default();
-    let mut legs = Vec::new();
-    for (ci, c) in LegClass::ALL.iter().enumerate() {
-        for (k, l) in random_legs(*c, 200, 1, &ac).into_iter().enumerate() {
-            legs.push((
-                ci * 200 + k,
-                c.name().to_string(),
-                l.from,
-                l.to,
-                l.obstacles,
-                "random",
-            ));
-        }
-    }
-    for (ci, c) in HardKind::ALL.iter().enumerate() {
-        for (k, l) in hard_legs(*c, 100, 1, &ac).into_iter().enumerate() {
-            legs.push((
-                ci * 100 + k,
-                c.name().to_string(),
-                l.from,
-                l.to,
-                l.obstacles,
-                "hard",
-            ));
-        }
-    }
+    // Numbered as the two studies number them (class × per-class count + k).
+    let random = numbered(LegClass::ALL.map(|c| random_legs(c, 200, 1, &ac)), 200);
+    let hard = numbered(HardKind::ALL.map(|k| hard_legs(k, 100, 1, &ac)), 100);
+    let legs = random
+        .into_iter()
+        .map(|(id, l)| (id, l, "random"))
+        .chain(hard.into_iter().map(|(id, l)| (id, l, "hard")));
     let rs = read_samples(Path::new("docs/results/random-flown/samples.csv")).unwrap();
     let hs = read_samples(Path::new("docs/results/hard/samples.csv")).unwrap();
     let mut rows = Vec::new();
     let t0 = std::time::Instant::now();
-    for (id, class, from, to, obs, study) in &legs {
-        let set = if *study == "random" { &rs } else { &hs };
-        let Some(s) = set.iter().find(|s| s.leg == *id && s.converged()) else {
+    for (id, leg, study) in legs {
+        let (from, to, obs) = (&leg.from, &leg.to, &leg.obstacles);
+        let set = if study == "random" { &rs } else { &hs };
+        let Some(s) = set.iter().find(|s| s.leg == id && s.converged()) else {
             continue;
         };
         let Ok(p) = uavmp_paths::plan(from, to, obs, &ac) else {
@@ -51,7 +34,7 @@ fn main() {
         let art = p.length_m() / (0.5 * (from.v + to.v));
         let ft = flight_time(from, to, obs, &ac).unwrap();
         rows.push((
-            class.clone(),
+            leg.class.clone(),
             art / s.t_f_s,
             ft.time_s / s.t_f_s,
             ft.turn_radius_m,

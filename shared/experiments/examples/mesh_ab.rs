@@ -5,10 +5,11 @@
 //! least CI's interval count; printed per class: legs where each beats CI's t_f by > 0.1 s.
 //! `cargo run --release -p uavmp-experiments --example mesh_ab [N]`
 use rayon::prelude::*;
-use uavmp_gpm::{InitialGuess, LegOptions, solve_leg};
+use uavmp_gpm::{LegOptions, solve_leg};
 use uavmp_model::Aircraft;
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::guess::{GuessKind, build};
+use uavmp_pipeline::legs::to_gpm_guess;
 
 fn main() {
     let n: usize = std::env::args()
@@ -25,14 +26,8 @@ fn main() {
             .map(|l| {
                 let solve = |kind, o: &LegOptions| {
                     let g = build(kind, &l.from, &l.to, &l.obstacles, &ac, None).ok()?;
-                    let ig = InitialGuess {
-                        t_s: g.t_s.clone(),
-                        states: g.states.clone(),
-                        controls: None,
-                    };
-                    let s = solve_leg(&ac, &l.from, &l.to, &l.obstacles, &ig, o);
-                    s.is_converged()
-                        .then_some((s.gpm.t_f, g.t_s[g.t_s.len() - 1] - g.t_s[0]))
+                    let s = solve_leg(&ac, &l.from, &l.to, &l.obstacles, &to_gpm_guess(&g), o);
+                    s.is_converged().then_some((s.gpm.t_f, g.duration_s()))
                 };
                 let mut r = [0; 6];
                 let Some((ci, ci_dur)) = solve(GuessKind::Ci, &opts) else {

@@ -136,7 +136,7 @@ pub fn read_samples(path: &Path) -> Result<Vec<Sample>, ExperimentError> {
 
 /// One leg of a study: its class's name, boundary states and domes.
 #[derive(Debug, Clone)]
-pub(crate) struct StudyLeg {
+pub struct StudyLeg {
     pub class: String,
     pub from: StateRad,
     pub to: StateRad,
@@ -167,7 +167,7 @@ impl From<uavmp_paths::hard::HardLeg> for StudyLeg {
 
 /// The legs of each class, numbered as the samples are: class index × `per_class` + the
 /// leg's index in its class (ids stay the same when a class yields fewer legs).
-pub(crate) fn numbered<L: Into<StudyLeg>>(
+pub fn numbered<L: Into<StudyLeg>>(
     classes: impl IntoIterator<Item = Vec<L>>,
     per_class: usize,
 ) -> Vec<(usize, StudyLeg)> {

@@ -179,7 +179,8 @@ pub struct FlightSummary {
     pub end_speed_mps: f64,
 }
 
-fn to_gpm_guess(g: &TimedGuess) -> InitialGuess {
+/// The guess as GPM takes it (states only; the controls follow from the first solve).
+pub fn to_gpm_guess(g: &TimedGuess) -> InitialGuess {
     InitialGuess {
         t_s: g.t_s.clone(),
         states: g.states.clone(),

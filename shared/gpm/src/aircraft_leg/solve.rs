@@ -148,8 +148,6 @@ pub struct LegSolution {
     pub problem: AircraftLeg,
     pub verification: LegVerification,
     pub summary: LegSummary,
-    /// Index of the guess the real mesh started from ([`solve_leg_from_best`]; 0 otherwise).
-    pub start_guess: usize,
 }
 
 impl LegSolution {
@@ -241,104 +239,45 @@ pub fn solve_leg(
     guess: &InitialGuess,
     opts: &LegOptions,
 ) -> LegSolution {
-    solve_leg_from_best(
-        aircraft,
-        start,
-        end,
-        obstacles,
-        std::slice::from_ref(guess),
-        opts,
-    )
-}
-
-/// The leg a guess implies: the boundary courses unwrapped to the guess's turns, the domes
-/// near it.
-fn leg_for(
-    aircraft: &Aircraft,
-    start: &StateRad,
-    end: &StateRad,
-    obstacles: &[Obstacle],
-    guess: &InitialGuess,
-    opts: &LegOptions,
-) -> AircraftLeg {
     let last = guess.states[guess.states.len() - 1];
     let mut end_u = *end;
     end_u.course = unwrap_course_near(end.course, last[PSI]);
     let mut start_u = *start;
     // The guess may carry the start course in another turn of 2π; follow it.
     start_u.course = unwrap_course_near(start.course, guess.states[0][PSI]);
-    AircraftLeg {
+    let mut leg = AircraftLeg {
         aircraft: *aircraft,
         start: start_u,
         end: end_u,
         obstacles: domes_near(aircraft, obstacles, &guess.states),
         margin_m: opts.obstacle_margin_m,
-    }
-}
-
-/// Solves one leg from the best of several guesses (say, both turn directions of an obtuse
-/// end arc): each is solved on the coarse mesh, and the real mesh is started from the
-/// coarse solution that converged with the least t_f (the first guess when none did, or
-/// when there is no coarse mesh). Every coarse solve counts in the leg's statistics.
-pub fn solve_leg_from_best(
-    aircraft: &Aircraft,
-    start: &StateRad,
-    end: &StateRad,
-    obstacles: &[Obstacle],
-    guesses: &[InitialGuess],
-    opts: &LegOptions,
-) -> LegSolution {
-    assert!(!guesses.is_empty(), "a leg needs a guess");
+    };
+    let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
+    let mesh = opts.mesh_for(duration);
+    let mut first = guess.to_guess();
+    let mut coarse_stats = None;
     // The coarse start has no rows between the nodes: it only has to give the real mesh a
     // start, and those rows make its QPs slower.
     let fast = SqpSettings {
         between_margin: -1.0,
         ..opts.sqp.clone()
     };
-    let mut coarse_stats: Option<crate::SolveStats> = None;
-    let mut best: Option<(bool, f64, AircraftLeg, Mesh, Guess, usize)> = None;
-    for (index, guess) in guesses.iter().enumerate() {
-        let leg = leg_for(aircraft, start, end, obstacles, guess, opts);
-        let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
-        let mesh = opts.mesh_for(duration);
-        let mut first = guess.to_guess();
-        let mut key = (false, f64::INFINITY);
-        if let Some(h) = opts.coarse_start_interval_s {
-            let k = (duration * opts.duration_margin / h).ceil() as usize;
-            let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
-            if cm.intervals() < mesh.intervals() {
-                let c = opts.solve_mesh(&leg, &cm, &first, &fast);
-                if c.status.is_converged() {
-                    let r = c.resample(1.0);
-                    first = Guess {
-                        t: r.t,
-                        x: r.x,
-                        u: Some(r.u),
-                    };
-                    key = (true, c.t_f);
-                }
-                match &mut coarse_stats {
-                    Some(s) => s.absorb(&c.stats),
-                    None => coarse_stats = Some(c.stats.clone()),
-                }
-                if guesses.len() > 1 {
-                    tracing::debug!(
-                        "coarse start from a guess: {:?}, t_f {:.3}",
-                        c.status,
-                        c.t_f
-                    );
-                }
+    if let Some(h) = opts.coarse_start_interval_s {
+        let k = (duration * opts.duration_margin / h).ceil() as usize;
+        let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
+        if cm.intervals() < mesh.intervals() {
+            let c = opts.solve_mesh(&leg, &cm, &first, &fast);
+            if c.status.is_converged() {
+                let r = c.resample(1.0);
+                first = Guess {
+                    t: r.t,
+                    x: r.x,
+                    u: Some(r.u),
+                };
             }
-        }
-        let better = match &best {
-            None => true,
-            Some((conv, t_f, ..)) => (key.0 && !conv) || (key.0 == *conv && key.1 < *t_f),
-        };
-        if better {
-            best = Some((key.0, key.1, leg, mesh, first, index));
+            coarse_stats = Some(c.stats);
         }
     }
-    let (_, _, mut leg, mesh, first, start_guess) = best.expect("at least one guess");
     let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp);
     if let Some(c) = coarse_stats {
         // Count the coarse solve in the totals: it is part of this leg's cost.
@@ -404,7 +343,6 @@ pub fn solve_leg_from_best(
         problem: leg,
         verification,
         summary,
-        start_guess,
     }
 }
 
