@@ -434,7 +434,7 @@ pub fn solve_ipm<P: OcpProblem>(
             break;
         };
         tracing::debug!(
-            "ipm {:>3}: μ {:.1e} violation {:.2e} dual {:.2e} compl {:.2e} α {:.2e}/{:.2e} δw {:.1e} t_f {:.4}",
+            "ipm {:>3}: μ {:.1e} violation {:.2e} dual {:.2e} compl {:.2e} α {:.2e}/{:.2e} (max {:.2e}) δw {:.1e} t_f {:.4}",
             stats.qps,
             mu,
             primal,
@@ -442,6 +442,7 @@ pub fn solve_ipm<P: OcpProblem>(
             compl(mu) / sd,
             alpha,
             alpha_dual,
+            alpha_max,
             dw,
             z[lay.t] * tr.ts
         );
