@@ -3,6 +3,7 @@
 //! inline from the zenoh job — solves the assignment and replies with it and the legs to
 //! fly. Any input it cannot use is answered with `Rejected`; none stops it.
 
+use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::{Duration, Instant};
 use uavmp_bus::graph::{EdgeRow, GraphSubscriber, aircraft_types, cost_table};
@@ -10,6 +11,7 @@ use uavmp_bus::keys::Stage;
 use uavmp_bus::local::mission_hash;
 use uavmp_bus::{AssignDone, AssignJob, AssignReply, BusError, WireLeg, ZenohArgs, net};
 use uavmp_model::{Mission, parse_mission};
+use uavmp_paths::Node;
 use uavmp_pipeline::{PlanOptions, assign_mission};
 
 use uavmp_bus::msg::{BAD_JOB, GRAPH_NOT_IN_SHARED_MEMORY};
@@ -19,10 +21,48 @@ use uavmp_bus::msg::{BAD_JOB, GRAPH_NOT_IN_SHARED_MEMORY};
 const SHM_PATIENCE: Duration = Duration::from_millis(200);
 /// Longest time limit a job may ask for.
 const MAX_TIME_LIMIT_S: f64 = 600.0;
+/// Longest flown t_f (s) a job may carry: about a day, far beyond any leg.
+const MAX_FLOWN_S: f64 = 1e5;
+
+/// The job's flown edges as `CostTable::with_flown` takes them, each checked: an edge of
+/// the table, a t_f finite, positive and at most `MAX_FLOWN_S`, no edge twice.
+fn flown_of<'a>(
+    job: &AssignJob,
+    table: &uavmp_pipeline::assignment::CostTable<'a>,
+    types: &'a [String],
+) -> Result<HashMap<(Node, Node, &'a str), Option<f64>>, String> {
+    let mut out = HashMap::new();
+    for (k, f) in job.flown.iter().enumerate() {
+        let bad = |why: String| format!("{BAD_JOB}: flown edge {k}: {why}");
+        let ty = types
+            .iter()
+            .find(|t| **t == f.aircraft)
+            .ok_or_else(|| bad(format!("aircraft type {:?} is not the fleet's", f.aircraft)))?;
+        let (from, to) = (Node::from(f.from), Node::from(f.to));
+        if !table.contains(from, to, ty) {
+            return Err(bad(format!(
+                "{from:?} → {to:?} is not an edge of the graph"
+            )));
+        }
+        if let Some(t) = f.t_f_s
+            && !(t.is_finite() && t > 0.0 && t <= MAX_FLOWN_S)
+        {
+            return Err(bad(format!("t_f_s {t} is outside (0, {MAX_FLOWN_S}]")));
+        }
+        if out.insert((from, to, ty.as_str()), f.t_f_s).is_some() {
+            return Err(bad("the edge is listed twice".into()));
+        }
+    }
+    Ok(out)
+}
 
 fn solve(m: &Mission, job: &AssignJob, rows: &[EdgeRow]) -> Result<AssignDone, String> {
     let types = aircraft_types(m);
     let costs = cost_table(&types, rows).map_err(|e| format!("{BAD_JOB}: {e}"))?;
+    let costs = match flown_of(job, &costs, &types)? {
+        f if f.is_empty() => costs,
+        f => costs.with_flown(&f),
+    };
     let opts = PlanOptions {
         seed: job.seed,
         assign_time_limit_s: job.time_limit_s,
@@ -159,6 +199,7 @@ mod tests {
             time_limit_s: 1.0,
             seed: 1,
             inline: rows,
+            flown: Vec::new(),
         }
     }
 
@@ -183,5 +224,52 @@ mod tests {
         j.inline.as_mut().unwrap()[1].from_kind = 5;
         let e = assign_job(&j, None).unwrap_err();
         assert!(e.starts_with(BAD_JOB) && e.contains("edge row 1"), "{e}");
+    }
+
+    #[test]
+    fn flown_edges_replace_estimates_and_bad_ones_are_named() {
+        use uavmp_bus::FlownEdge;
+        let m = parse_mission("paper", PAPER_MISSION_JSON).unwrap();
+        let rows = edge_rows(&m, &uavmp_paths::mission_graph(&m));
+        let first = assign_job(&job(Some(rows.clone())), None).unwrap();
+        // The first leg of the assignment could not be flown: the next assignment avoids it.
+        let l = first.legs[0];
+        let failed = FlownEdge {
+            from: l.from,
+            to: l.to,
+            aircraft: "default".into(),
+            t_f_s: None,
+        };
+        let mut j = job(Some(rows.clone()));
+        j.flown = vec![failed.clone()];
+        let again = assign_job(&j, None).unwrap();
+        assert!(
+            !again.legs.iter().any(|x| x.from == l.from && x.to == l.to),
+            "{:?}",
+            again.legs
+        );
+        let bad = |f: FlownEdge| {
+            let mut j = job(Some(rows.clone()));
+            j.flown = vec![f];
+            assign_job(&j, None).unwrap_err()
+        };
+        let e = bad(FlownEdge {
+            t_f_s: Some(f64::NAN),
+            ..failed.clone()
+        });
+        assert!(
+            e.starts_with(BAD_JOB) && e.contains("flown edge 0: t_f_s"),
+            "{e}"
+        );
+        let e = bad(FlownEdge {
+            aircraft: "glider".into(),
+            ..failed.clone()
+        });
+        assert!(e.contains("aircraft type"), "{e}");
+        let e = bad(FlownEdge {
+            to: uavmp_bus::WireNode::Target(99),
+            ..failed
+        });
+        assert!(e.contains("not an edge of the graph"), "{e}");
     }
 }

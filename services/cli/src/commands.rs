@@ -221,7 +221,8 @@ pub fn plan(
             eprintln!();
         }
     };
-    let r = match refine_rounds {
+    // --refine-rounds over the mission's own `refine_rounds`.
+    let r = match refine_rounds.or(m.refine_rounds.map(|n| n as usize)) {
         Some(n) => uavmp_pipeline::plan_mission_refined(&m, &opts, n, &progress)?,
         None => plan_mission(&m, &opts, &progress)?,
     };

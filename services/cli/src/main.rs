@@ -132,6 +132,13 @@ enum Command {
         /// the same mission id (safe to retry after a lost answer).
         #[arg(long)]
         idempotency_key: Option<String>,
+        /// Closed loop in the stack, as `uavmp plan --refine` (sets the mission's
+        /// `refine_rounds`).
+        #[arg(long)]
+        refine: bool,
+        /// Round budget of --refine (1–20).
+        #[arg(long, default_value_t = uavmp_pipeline::refine::DEFAULT_ROUNDS, requires = "refine")]
+        refine_rounds: usize,
         #[command(flatten)]
         exports: output::ExportOpts,
         #[command(flatten)]
@@ -259,6 +266,8 @@ fn main() -> ExitCode {
             out,
             allow_partial,
             idempotency_key,
+            refine,
+            refine_rounds,
             exports,
             zenoh,
         } => remote::submit(
@@ -266,6 +275,7 @@ fn main() -> ExitCode {
             wait,
             out.as_deref(),
             idempotency_key.as_deref(),
+            refine.then_some(refine_rounds),
             &exports,
             &zenoh,
         )

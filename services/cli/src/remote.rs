@@ -111,9 +111,20 @@ pub fn submit(
     wait: bool,
     out: Option<&Path>,
     idempotency_key: Option<&str>,
+    refine_rounds: Option<usize>,
     exports: &ExportOpts,
     z: &ZenohOpts,
 ) -> Result<bool> {
+    let max = uavmp_model::validate::MAX_REFINE_ROUNDS as usize;
+    if let Some(n) = refine_rounds
+        && !(1..=max).contains(&n)
+    {
+        bail!(InputError::single(
+            "command line",
+            "--refine-rounds",
+            format!("{n} is outside 1..={max}")
+        ));
+    }
     if let Some(k) = idempotency_key
         && !keys::valid_idempotency_key(k)
     {
@@ -124,8 +135,14 @@ pub fn submit(
         ));
     }
     // Everything that can be checked here is checked before the stack is asked.
-    let text = uavmp_model::read_text_file(mission)?;
+    let mut text = uavmp_model::read_text_file(mission)?;
     let m = uavmp_model::parse_mission(&mission.display().to_string(), &text)?;
+    if let Some(n) = refine_rounds {
+        // The mission's own field, set in its text: the rest of the document is sent as written.
+        let mut doc: Value = serde_json::from_str(&text)?;
+        doc["refine_rounds"] = n.into();
+        text = serde_json::to_string_pretty(&doc)?;
+    }
     if !exports.export.is_empty() && m.origin.is_none() && exports.origin.is_none() {
         bail!(InputError::single(
             "command line",

@@ -7,6 +7,7 @@
 mod front_door;
 mod missions;
 mod queue;
+mod refine;
 mod stages;
 pub mod store;
 mod workers;
@@ -26,8 +27,8 @@ use uavmp_bus::{
     BusError, Event, LegJob, LegReply, StatusReply, SubmitReply, ZenohArgs, decode, encode,
     error_json, keys, net,
 };
-use uavmp_model::parse_mission;
 use uavmp_model::validate::MAX_FILE_BYTES as MAX_FILE_BYTES_FRONT_DOOR;
+use uavmp_model::{Mission, parse_mission};
 use uavmp_pipeline::{MissionResult, PlanOptions, PlannedLeg, Timings, check_received_leg};
 use zenoh::Wait;
 

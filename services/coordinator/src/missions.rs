@@ -39,14 +39,15 @@ impl Coordinator {
         self.event(id, "failed", Some(reason));
     }
 
-    /// Stages 1 and 2 of a mission, stored, then its legs queued.
+    /// Stages 1 and 2 of a mission (of its next round in the closed loop), stored, then its
+    /// legs queued.
     pub(crate) fn plan(&self, id: &str) {
-        let Some(text) = self
+        let Some((text, prev)) = self
             .missions
             .lock()
             .unwrap()
             .get(id)
-            .map(|e| e.text.clone())
+            .map(|e| (e.text.clone(), e.plan.clone()))
         else {
             return;
         };
@@ -54,8 +55,31 @@ impl Coordinator {
             Ok(m) => m,
             Err(e) => return self.fail(id, e.to_string()),
         };
-        let head = match self.stages_1_2(id, &m, &text) {
+        let flown = prev
+            .as_ref()
+            .and_then(|p| p.refine.as_ref())
+            .map(|r| r.flown_edges())
+            .unwrap_or_default();
+        let head = match self.stages_1_2(id, &m, &text, &flown) {
             Ok(h) => h,
+            // In the closed loop: no assignment is left without the edges GPM could not fly.
+            Err(stages::StageError::Mission(e))
+                if prev.as_ref().is_some_and(|p| p.refine.is_some()) =>
+            {
+                tracing::info!("coordinator: mission {id}: no further round: {e}");
+                let mut p = (**prev.as_ref().expect("a plan")).clone();
+                if let Some(r) = p.refine.as_mut() {
+                    r.stop = Some("no_assignment_without_failed_legs".into());
+                }
+                if let Err(e) = self.store.put_plan(id, &p) {
+                    return self.fail(id, format!("cannot store the plan: {e}"));
+                }
+                if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+                    e.plan = Some(Arc::new(p));
+                    e.state = State::Running;
+                }
+                return self.finish(id);
+            }
             Err(stages::StageError::Mission(e)) => return self.fail(id, e),
             Err(stages::StageError::Transient(why)) => {
                 // Tell once per mission, then plan it again in a while; other missions are
@@ -74,36 +98,63 @@ impl Coordinator {
             }
         };
         self.waiting.lock().unwrap().remove(id);
-        let stored = StoredPlan {
-            head: MissionResult {
-                mission: m.name.clone(),
-                assignment: head.assignment,
-                article_assignment: head.article_assignment,
-                legs: Vec::new(),
-                all_legs_converged: false,
-                timings_ms: Timings {
-                    edges: head.t_edges_ms,
-                    assignment: head.t_assign_ms,
-                    legs: 0.0,
-                    total: head.t_edges_ms + head.t_assign_ms,
+        let first_round = prev.is_none();
+        let stored = match prev.as_deref() {
+            Some(p) if p.refine.is_some() => Self::next_round_plan(p, head),
+            _ => StoredPlan {
+                head: MissionResult {
+                    mission: m.name.clone(),
+                    assignment: head.assignment,
+                    article_assignment: head.article_assignment,
+                    legs: Vec::new(),
+                    all_legs_converged: false,
+                    timings_ms: Timings {
+                        edges: head.t_edges_ms,
+                        assignment: head.t_assign_ms,
+                        legs: 0.0,
+                        total: head.t_edges_ms + head.t_assign_ms,
+                    },
+                    input: Some(m.clone()),
+                    refinement: None,
                 },
-                input: Some(m.clone()),
-                refinement: None,
+                legs: head.legs,
+                refine: m.refine_rounds.map(store::StoredRefine::new),
             },
-            legs: head.legs,
         };
         if let Err(e) = self.store.put_plan(id, &stored) {
             return self.fail(id, format!("cannot store the plan: {e}"));
         }
+        let stored = Arc::new(stored);
+        let start = stored.refine.as_ref().map_or(0, |r| r.round_start);
         let n = stored.legs.len() as u32;
         if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
-            e.plan = Some(Arc::new(stored));
+            e.plan = Some(stored.clone());
             e.state = State::Running;
-            e.started = Instant::now();
+            if first_round {
+                e.started = Instant::now();
+            }
         }
-        self.event(id, "planned", Some(format!("{n} legs")));
-        self.enqueue(id, 0..n);
-        if n == 0 {
+        let copied = match self.copy_flown_legs(id, &stored) {
+            Ok(c) => c,
+            Err(e) => return self.fail(id, e),
+        };
+        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+            e.done.extend(copied.iter().copied());
+        }
+        let detail = match &stored.refine {
+            Some(r) => format!(
+                "round {}: {} legs ({} flown in earlier rounds)",
+                r.current + 1,
+                n - start,
+                copied.len()
+            ),
+            None => format!("{n} legs"),
+        };
+        self.event(id, "planned", Some(detail));
+        let todo: Vec<u32> = (start..n).filter(|k| !copied.contains(k)).collect();
+        let none_left = todo.is_empty();
+        self.enqueue(id, todo);
+        if none_left {
             self.finish(id);
         }
     }
@@ -188,6 +239,19 @@ impl Coordinator {
                         "coordinator: resuming mission {id} ({}/{total} legs stored)",
                         done.len()
                     );
+                    let plan = self.missions.lock().unwrap()[&id].plan.clone();
+                    let copied = plan
+                        .map(|p| self.copy_flown_legs(&id, &p))
+                        .transpose()
+                        .unwrap_or_else(|e| {
+                            tracing::warn!("coordinator: mission {id}: {e}");
+                            None
+                        })
+                        .unwrap_or_default();
+                    if let Some(e) = self.missions.lock().unwrap().get_mut(&id) {
+                        e.done.extend(copied.iter().copied());
+                    }
+                    let done: BTreeSet<u32> = done.into_iter().chain(copied).collect();
                     let missing: Vec<u32> = (0..total).filter(|k| !done.contains(k)).collect();
                     if missing.is_empty() {
                         self.finish(&id);
@@ -211,9 +275,22 @@ impl Coordinator {
             let Some(p) = e.plan.clone() else { return };
             (p, e.started, e.text.clone())
         };
-        let mut legs = Vec::with_capacity(plan.legs.len());
+        let fin = if plan.refine.is_some() {
+            match self.close_round(id, &plan) {
+                Ok(Some(f)) => f,
+                Ok(None) => return,
+                Err(e) => return self.fail(id, e),
+            }
+        } else {
+            refine::Final {
+                legs: 0..plan.legs.len() as u32,
+                assignment: plan.head.assignment.clone(),
+                refinement: None,
+            }
+        };
+        let mut legs = Vec::with_capacity(fin.legs.len());
         let mut converged = true;
-        for k in 0..plan.legs.len() as u32 {
+        for k in fin.legs.clone() {
             let Some(text) = self.store.leg(id, k) else {
                 return self.fail(id, format!("stored leg {k} is missing"));
             };
@@ -248,7 +325,7 @@ impl Coordinator {
         let legs_ms = started.elapsed().as_secs_f64() * 1e3;
         let doc = MissionResult {
             mission: h.mission.clone(),
-            assignment: h.assignment.clone(),
+            assignment: fin.assignment,
             article_assignment: h.article_assignment.clone(),
             legs,
             all_legs_converged: converged,
@@ -263,7 +340,7 @@ impl Coordinator {
                 .input
                 .clone()
                 .or_else(|| parse_mission("submission", &text).ok()),
-            refinement: None,
+            refinement: fin.refinement,
         };
         let bytes = serde_json::to_vec_pretty(&doc).expect("the result encodes");
         if let Err(e) = self.store.put_result(id, &bytes) {

@@ -153,12 +153,13 @@ impl Coordinator {
         why
     }
 
-    /// Stages 1 and 2 of mission `id`.
+    /// Stages 1 and 2 of mission `id`; the assignment under `flown` in the closed loop.
     pub(crate) fn stages_1_2(
         &self,
         id: &str,
         m: &Mission,
         mission_json: &str,
+        flown: &[uavmp_bus::FlownEdge],
     ) -> Result<Head, StageError> {
         let mut inline = false;
         let mut avoid: Vec<String> = Vec::new();
@@ -222,6 +223,7 @@ impl Coordinator {
                 time_limit_s: self.opts.plan.assign_time_limit_s,
                 seed: self.opts.plan.seed,
                 inline: g.inline.clone(),
+                flown: flown.to_vec(),
             };
             let timeout = Duration::from_secs_f64(ajob.time_limit_s) + ASSIGN_SLACK;
             match self.ask(&Stage::Assigner.jobs(&asg.id), &ajob, timeout) {

@@ -15,10 +15,45 @@ use uavmp_pipeline::MissionResult;
 pub use uavmp_bus::WireLeg as StoredLeg;
 
 /// Stages 1–2 of an accepted mission: the result document without its legs, and the legs.
-#[derive(Debug, Serialize, Deserialize)]
+/// In the closed loop, the head is the current round's and `legs` holds every round's legs
+/// one after the other, so that a leg's number never comes back in a later round.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StoredPlan {
     pub head: MissionResult<Box<RawValue>>,
     pub legs: Vec<StoredLeg>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<StoredRefine>,
+}
+
+/// The closed loop of a mission with `refine_rounds` (`refine.rs` of this crate).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StoredRefine {
+    pub rounds_max: u32,
+    /// The round whose legs are flown now (0-based); it is closed once `history` has it.
+    pub current: u32,
+    /// Its first leg in `StoredPlan::legs`.
+    pub round_start: u32,
+    /// Every edge flown so far, with the leg that flew it.
+    pub flown: Vec<FlownLeg>,
+    pub history: Vec<StoredRound>,
+    /// Set when planning a round found no assignment without a failed edge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FlownLeg {
+    pub edge: uavmp_bus::FlownEdge,
+    pub leg: u32,
+}
+
+/// A closed round: its summary, its legs (`start`, count) and its stage-2 assignment.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StoredRound {
+    pub summary: uavmp_pipeline::refine::RefineRound,
+    pub start: u32,
+    pub legs: u32,
+    pub assignment: uavmp_assign::SolutionOutput,
 }
 
 pub struct Store {

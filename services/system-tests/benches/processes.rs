@@ -65,6 +65,7 @@ fn zenoh_latency(rows: &[EdgeRow], rounds: usize) -> f64 {
         time_limit_s: 1.0,
         seed: 1,
         inline: Some(rows.to_vec()),
+        flown: Vec::new(),
     };
     let mut samples = Vec::new();
     // warm-up until the subscription is known, then measured rounds

@@ -15,7 +15,7 @@ pub mod process;
 
 pub use codec::{CodecError, MAX_MESSAGE_BYTES, decode, encode};
 pub use msg::{
-    AssignDone, AssignJob, AssignReply, Event, GraphDone, GraphJob, GraphReply, LegDone, LegJob,
-    LegReply, StatusReply, SubmitReply, WireLeg, WireNode, error_json,
+    AssignDone, AssignJob, AssignReply, Event, FlownEdge, GraphDone, GraphJob, GraphReply, LegDone,
+    LegJob, LegReply, StatusReply, SubmitReply, WireLeg, WireNode, error_json,
 };
 pub use net::{BusError, ZenohArgs, open_session};

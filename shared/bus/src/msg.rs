@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use uavmp_pipeline::PlannedLeg;
 
 /// A graph node on the wire (`uavmp_paths::Node`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum WireNode {
     Entry(u32),
     Target(u32),
@@ -148,6 +148,18 @@ pub struct AssignJob {
     pub seed: u64,
     /// The edge table inline; `None`: read it from this assigner's iceoryx2 service.
     pub inline: Option<Vec<EdgeRow>>,
+    /// The closed loop's rounds so far: the edges flown and their t_f, which replace the
+    /// table's estimates (`CostTable::with_flown`). Empty outside the closed loop.
+    pub flown: Vec<FlownEdge>,
+}
+
+/// An edge the closed loop has had flown: its flown t_f (s), `None` when GPM could not fly it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlownEdge {
+    pub from: WireNode,
+    pub to: WireNode,
+    pub aircraft: String,
+    pub t_f_s: Option<f64>,
 }
 
 /// One leg of an assignment.

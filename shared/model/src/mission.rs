@@ -148,6 +148,10 @@ pub struct Mission {
     /// Stage 1's edge cost.
     #[serde(default, skip_serializing_if = "CostModel::is_article")]
     pub cost_model: CostModel,
+    /// Plan with the closed loop (docs/method.md "Closed-loop assignment"), at most this
+    /// many rounds of assignment and optimisation; absent: stages 1–3 once.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_rounds: Option<u32>,
     /// Where the plane lies on the Earth (docs/mission-format.md "Geodetic missions"); the
     /// mission is in local metres only when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -138,6 +138,7 @@ pub fn random_mission(spec: &RandomMissionSpec) -> Mission {
         ),
         lambda: 0.5,
         cost_model: Default::default(),
+        refine_rounds: None,
         origin: None,
         aircraft: BTreeMap::new(),
         uavs,

@@ -47,6 +47,7 @@ impl PathRequest {
                 name: "request".into(),
                 lambda: 0.5,
                 cost_model: Default::default(),
+                refine_rounds: None,
                 origin: None,
                 aircraft,
                 uavs: vec![Uav {

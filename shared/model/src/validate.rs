@@ -11,6 +11,8 @@ pub const MAX_FILE_BYTES: u64 = 4 << 20;
 pub const MAX_UAVS: usize = 64;
 pub const MAX_TARGETS: usize = 512;
 pub const MAX_OBSTACLES: usize = 256;
+/// Most rounds of the closed loop a mission may ask for (`refine_rounds`).
+pub const MAX_REFINE_ROUNDS: u32 = 20;
 
 /// One problem found in an input, with the path of the field it concerns.
 #[derive(Debug, Clone, PartialEq)]
@@ -270,6 +272,14 @@ pub fn validate_mission(source_name: &str, m: &Mission) -> Result<(), InputError
         c.push("name", "must not be empty");
     }
     c.within("lambda", m.lambda, 0.0, 1.0);
+    if let Some(n) = m.refine_rounds
+        && !(1..=MAX_REFINE_ROUNDS).contains(&n)
+    {
+        c.push(
+            "refine_rounds",
+            format!("{n} is outside 1..={MAX_REFINE_ROUNDS}"),
+        );
+    }
     if let Some(o) = &m.origin {
         for (f, msg) in o.problems() {
             c.push(format!("origin.{f}"), msg);

@@ -34,8 +34,42 @@ impl<'a> CostTable<'a> {
         CostTable { costs }
     }
 
+    /// Whether the table has the edge (feasible or not).
+    pub fn contains(&self, from: Node, to: Node, aircraft: &str) -> bool {
+        self.costs.contains_key(&(from, to, aircraft))
+    }
+
     pub fn cost(&self, from: Node, to: Node, aircraft: &str) -> Option<f64> {
         self.costs.get(&(from, to, aircraft)).copied().flatten()
+    }
+
+    /// The closed loop's costs (docs/method.md "Closed-loop assignment"): every flown edge's
+    /// t_f in place of its estimate, and every other estimate scaled by the median
+    /// flown/estimated ratio of the edges flown so far: without that, an estimate that is
+    /// biased (the article's overestimates flown times by 10–20 %) makes the assignment whose
+    /// legs were flown look better than every other, and the loop never leaves it. An edge GPM
+    /// could not fly (`None`) is not offered to the assignment again. Flown edges the table
+    /// does not have are ignored.
+    pub fn with_flown(&self, flown: &HashMap<(Node, Node, &str), Option<f64>>) -> CostTable<'a> {
+        let mut ratios: Vec<f64> = flown
+            .iter()
+            .filter_map(|(k, t_f)| Some(t_f.as_ref()? / self.costs.get(k).copied().flatten()?))
+            .filter(|r| r.is_finite() && *r > 0.0)
+            .collect();
+        ratios.sort_by(f64::total_cmp);
+        let scale = ratios.get(ratios.len() / 2).copied().unwrap_or(1.0);
+        let costs = self
+            .costs
+            .iter()
+            .map(|(&k, &estimate)| {
+                let cost = match flown.get(&k) {
+                    Some(t_f) => *t_f,
+                    None => estimate.map(|c| c * scale),
+                };
+                (k, cost)
+            })
+            .collect();
+        CostTable { costs }
     }
 }
 

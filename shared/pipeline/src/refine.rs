@@ -236,29 +236,21 @@ pub fn plan_mission_refined(
     })
 }
 
-/// Edge costs with every optimised leg's flown t_f in place of its estimate, and every other
-/// estimate scaled by the median flown/estimated ratio of the legs flown so far: without
-/// that, an estimate that is biased (the article's overestimates flown times by 10–20 %)
-/// makes the assignment whose legs were flown look better than every other, and the loop
-/// never leaves it. A leg GPM could not fly (`None`) is not offered to the assignment again.
+/// Edge costs with every optimised leg's flown t_f in place of its estimate
+/// (`CostTable::with_flown`), by edge index.
 pub fn flown_table<'a>(edges: &'a [Edge], flown: &HashMap<usize, Option<f64>>) -> CostTable<'a> {
-    let mut ratios: Vec<f64> = flown
+    let by_key = flown
         .iter()
-        .filter_map(|(&i, t_f)| Some(t_f.as_ref()? / edges[i].cost_s()?))
-        .filter(|r| r.is_finite() && *r > 0.0)
+        .map(|(&i, &t_f)| {
+            let s = &edges[i].spec;
+            ((s.from, s.to, s.aircraft.as_str()), t_f)
+        })
         .collect();
-    ratios.sort_by(f64::total_cmp);
-    let scale = ratios.get(ratios.len() / 2).copied().unwrap_or(1.0);
-    CostTable::from_costs(edges.iter().enumerate().map(|(i, e)| {
-        let cost = match flown.get(&i) {
-            Some(t_f) => *t_f,
-            None => e.cost_s().map(|c| c * scale),
-        };
-        (e.spec.from, e.spec.to, e.spec.aircraft.as_str(), cost)
-    }))
+    CostTable::new(edges).with_flown(&by_key)
 }
 
-fn routes_of(a: &uavmp_assign::SolutionOutput) -> Vec<(u32, Vec<u32>)> {
+/// An assignment's routes as UAV id → targets, sorted by UAV.
+pub fn routes_of(a: &uavmp_assign::SolutionOutput) -> Vec<(u32, Vec<u32>)> {
     let mut r: Vec<(u32, Vec<u32>)> = a
         .routes
         .iter()
@@ -270,7 +262,7 @@ fn routes_of(a: &uavmp_assign::SolutionOutput) -> Vec<(u32, Vec<u32>)> {
 
 /// The assignment document of given routes under `table` (C_i, Σ, max, F as stage 2 writes
 /// them); optimality is not claimed.
-fn assign_routes(
+pub fn assign_routes(
     m: &Mission,
     table: &CostTable,
     routes: &[(u32, Vec<u32>)],
