@@ -73,6 +73,15 @@ fn out_of_bound_values_name_the_field() {
         "lambda: 1.5 is outside [0, 1]",
     );
     assert_refused(
+        &with(|v| v["refine_rounds"] = 0.into()),
+        "refine_rounds: 0 is outside 1..=20",
+    );
+    assert_refused(
+        &with(|v| v["refine_rounds"] = 21.into()),
+        "refine_rounds: 21 is outside 1..=20",
+    );
+    assert_refused(&with(|v| v["refine_rounds"] = (-1).into()), "refine_rounds");
+    assert_refused(
         &with(|v| v["obstacles"][1]["radius_m"] = (-4).into()),
         "obstacles[1].radius_m: -4 must be positive",
     );
