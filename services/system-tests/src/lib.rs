@@ -264,6 +264,29 @@ impl Stack {
             .expect("uavmp runs")
     }
 
+    /// `uavmp submit MISSION --wait --out OUT ARGS` against this stack; its stdout and the
+    /// result.json it wrote.
+    pub fn submit_and_wait(&self, mission: &Path, out: &Path, args: &[&str]) -> (String, Value) {
+        let mut all = vec![
+            "submit",
+            mission.to_str().unwrap(),
+            "--wait",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        all.extend_from_slice(args);
+        let o = self.uavmp(&all);
+        assert!(
+            o.status.success(),
+            "submit --wait failed: {}\n{}",
+            String::from_utf8_lossy(&o.stderr),
+            self.logs()
+        );
+        let r = serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap())
+            .unwrap();
+        (String::from_utf8_lossy(&o.stdout).into_owned(), r)
+    }
+
     /// Submits the 2-UAV, 2-target test mission through the front door and waits until it
     /// is done with all 4 legs; its id.
     pub fn fly_tiny_mission(&self) -> String {
@@ -408,11 +431,17 @@ pub fn result(s: &zenoh::Session, id: &str) -> Value {
 
 /// Runs `uavmp plan` on a mission file and returns its result.json.
 pub fn plan_in_process(mission: &Path, out: &Path) -> Value {
+    plan_in_process_with(mission, out, &[])
+}
+
+/// `uavmp plan MISSION --out OUT ARGS`'s result.json.
+pub fn plan_in_process_with(mission: &Path, out: &Path, args: &[&str]) -> Value {
     let o = Command::new(bin("uavmp"))
         .arg("plan")
         .arg(mission)
         .arg("--out")
         .arg(out)
+        .args(args)
         .output()
         .expect("uavmp plan runs");
     assert!(

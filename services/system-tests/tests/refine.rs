@@ -4,28 +4,11 @@
 //! that `uavmp plan --refine` gives in one process — also when the coordinator is killed
 //! between rounds and restarted.
 
-use std::process::Command;
 use std::time::Duration;
 use uavmp_system_tests::*;
 
 fn refine_mission() -> std::path::PathBuf {
     repo_root().join("missions/refine-switch-2uav-1tgt.json")
-}
-
-fn plan_refined_in_process(out: &std::path::Path) -> serde_json::Value {
-    let o = Command::new(bin("uavmp"))
-        .arg("plan")
-        .arg(refine_mission())
-        .args(["--refine", "--out"])
-        .arg(out)
-        .output()
-        .expect("uavmp plan runs");
-    assert!(
-        o.status.success(),
-        "uavmp plan --refine failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
 }
 
 /// The rounds of two `refinement` records agree: routes, legs flown, stop, chosen round, and
@@ -54,7 +37,7 @@ fn assert_same_refinement(a: &serde_json::Value, b: &serde_json::Value) {
 
 #[test]
 fn submit_refine_moves_the_target_like_plan_refine_and_survives_a_restart() {
-    let local = plan_refined_in_process(&scratch("refine-local"));
+    let local = plan_in_process_with(&refine_mission(), &scratch("refine-local"), &["--refine"]);
     // What the in-process loop does on this mission (shared/pipeline/tests/refine.rs).
     assert_eq!(local["refinement"]["stop"], "repeated");
     assert_eq!(local["refinement"]["chosen_round"], 1);
@@ -63,23 +46,7 @@ fn submit_refine_moves_the_target_like_plan_refine_and_survives_a_restart() {
     st.start_coordinator();
     st.start_worker("a");
     st.start_worker("b");
-    let out = st.dir.join("remote");
-    let o = st.uavmp(&[
-        "submit",
-        refine_mission().to_str().unwrap(),
-        "--refine",
-        "--wait",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        o.status.success(),
-        "submit --refine --wait failed: {}\n{}",
-        String::from_utf8_lossy(&o.stderr),
-        st.logs()
-    );
-    let remote: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let (_, remote) = st.submit_and_wait(&refine_mission(), &st.dir.join("remote"), &["--refine"]);
     assert_same_refinement(&local, &remote);
     assert_same_plan(&local, &remote);
     assert_eq!(remote["all_legs_converged"], true);

@@ -14,27 +14,8 @@ fn a_mission_through_the_cli_matches_uavmp_plan() {
     st.start_worker("a");
     st.start_worker("b");
     let out = st.dir.join("remote");
-    let o = st.uavmp(&[
-        "submit",
-        tiny_mission().to_str().unwrap(),
-        "--wait",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        o.status.success(),
-        "submit --wait failed: {}\n{}",
-        String::from_utf8_lossy(&o.stderr),
-        st.logs()
-    );
-    let id = String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .next()
-        .unwrap()
-        .trim()
-        .to_string();
-    let remote: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let (stdout, remote) = st.submit_and_wait(&tiny_mission(), &out, &[]);
+    let id = stdout.lines().next().unwrap().trim().to_string();
     let local = plan_in_process(&tiny_mission(), &st.dir.join("local"));
     assert_same_plan(&local, &remote);
     assert_eq!(leg_keys(&remote), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
