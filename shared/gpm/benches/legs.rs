@@ -44,6 +44,9 @@ struct Args {
     /// point).
     #[arg(long)]
     sqp: bool,
+    /// The interior point's monotone barrier rule alone (no Mehrotra predictor–corrector).
+    #[arg(long)]
+    monotone_mu: bool,
     /// Passed by `cargo bench`; ignored.
     #[arg(long, hide = true)]
     bench: bool,
@@ -64,6 +67,9 @@ fn main() {
     opts.sqp.verbose = a.verbose;
     if a.sqp {
         opts.interior_point = None;
+    }
+    if let (true, Some(o)) = (a.monotone_mu, opts.interior_point.as_mut()) {
+        o.adaptive_mu = false;
     }
     if let Some(t) = a.qp_tol {
         opts.sqp.qp_tol = t;

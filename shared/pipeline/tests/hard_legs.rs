@@ -76,10 +76,12 @@ fn seeded_hard_legs_that_failed_converge_to_the_peer_optimum() {
             "{name}: t_f {} vs IPOPT's {ipopt}",
             out.t_f_s
         );
-        // The three from 3-km turns needed the re-planned guess; the loop did not.
+        // SHORT:9 and DOME:8 need the re-planned guess; CLIMB:1 converges from stage 1's
+        // turns since the interior point's adaptive barrier (decision 0023), the loop did not
+        // need it either.
         assert_eq!(
             out.guess_turn_radius_m.is_some(),
-            kind != HardKind::Loop,
+            matches!(kind, HardKind::Short | HardKind::NearDome),
             "{name}: {:?}",
             out.guess_turn_radius_m
         );

@@ -116,15 +116,10 @@ impl Kkt {
     /// shifting W by δ_w (starting near the last shift that worked) until the inertia is
     /// right; the solution and the δ_w used. None when no shift up to 1e20 gives the right
     /// inertia.
-    pub(super) fn solve(
-        &mut self,
-        p: &Newton,
-        rhs: &[f64],
-        dw_last: f64,
-    ) -> Option<(Vec<f64>, f64)> {
-        let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
+    /// r1 + A_inᵀ Σ r3, r2: the condensed system's right-hand side.
+    fn condensed_rhs(&self, p: &Newton, rhs: &[f64]) -> Vec<f64> {
+        let (n, m_eq) = (self.n, self.m_eq);
         let (a, inv_sigma) = (p.a, p.inv_sigma);
-        // r1 + A_inᵀ Σ r3, r2.
         let mut rc = rhs[..n + m_eq].to_vec();
         for (i, row) in self.in_rows.iter().enumerate() {
             let sr = rhs[n + m_eq + i] / inv_sigma[i];
@@ -132,6 +127,49 @@ impl Kkt {
                 rc[a.c[k]] += a.v[k] * sr;
             }
         }
+        rc
+    }
+
+    /// The condensed solution `x` extended by the inequality multipliers' steps
+    /// Δλ = Σ(A_in Δz − r3).
+    fn expand(&self, p: &Newton, rhs: &[f64], mut x: Vec<f64>) -> Vec<f64> {
+        let (n, m_eq) = (self.n, self.m_eq);
+        let (a, inv_sigma) = (p.a, p.inv_sigma);
+        let dl: Vec<f64> = self
+            .in_rows
+            .iter()
+            .enumerate()
+            .map(|(i, row)| {
+                let a_dz: f64 = row.iter().map(|&k| a.v[k] * x[a.c[k]]).sum();
+                (a_dz - rhs[n + m_eq + i]) / inv_sigma[i]
+            })
+            .collect();
+        x.extend(dl);
+        x
+    }
+
+    /// Solves the full system for another right-hand side with the factorisation the last
+    /// `solve` made (the same `p`); None when it has none or the solution is not finite.
+    pub(super) fn resolve(&mut self, p: &Newton, rhs: &[f64]) -> Option<Vec<f64>> {
+        let mut x = self.condensed_rhs(p, rhs);
+        self.factor.as_mut()?.solve(&mut x);
+        x.iter()
+            .all(|v| v.is_finite())
+            .then(|| self.expand(p, rhs, x))
+    }
+
+    /// Solves the full Newton system for `rhs` (n + m_eq + m_in) through the condensed one,
+    /// shifting W by δ_w (starting near the last shift that worked) until the inertia is
+    /// right; the solution and the δ_w used. None when no shift up to 1e20 gives the right
+    /// inertia.
+    pub(super) fn solve(
+        &mut self,
+        p: &Newton,
+        rhs: &[f64],
+        dw_last: f64,
+    ) -> Option<(Vec<f64>, f64)> {
+        let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
+        let rc = self.condensed_rhs(p, rhs);
         // After an iteration that needed a shift, start from a third of it rather than from
         // none: the Hessian's curvature changes slowly, and the unshifted factorisation
         // that would fail costs as much as the one that succeeds.
@@ -183,18 +221,7 @@ impl Kkt {
                 let mut x = rc.clone();
                 f.solve(&mut x);
                 if x.iter().all(|v| v.is_finite()) {
-                    // Δλ = Σ(A_in Δz − r3).
-                    let dl: Vec<f64> = self
-                        .in_rows
-                        .iter()
-                        .enumerate()
-                        .map(|(i, row)| {
-                            let a_dz: f64 = row.iter().map(|&k| a.v[k] * x[a.c[k]]).sum();
-                            (a_dz - rhs[n + m_eq + i]) / inv_sigma[i]
-                        })
-                        .collect();
-                    x.extend(dl);
-                    return Some((x, dw));
+                    return Some((self.expand(p, rhs, x), dw));
                 }
             }
             if dc == 0.0 {

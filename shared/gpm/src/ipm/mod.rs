@@ -3,13 +3,15 @@
 //! slacks of the inequality rows (path constraints at every node, the polynomials' bounds at
 //! every point between the nodes unless `SqpSettings::between_margin` < 0), Newton steps on
 //! the perturbed KKT conditions with the exact Lagrangian Hessian, inertia correction by a
-//! diagonal shift, fraction-to-boundary rule, filter line search, Fiacco–McCormick barrier
-//! updates. One sparse LDLᵀ factorisation per iteration (`kkt`), on a pattern fixed for the
+//! diagonal shift, fraction-to-boundary rule, filter line search, Mehrotra's
+//! predictor–corrector with the barrier it predicts (`step`) on top of Fiacco–McCormick
+//! barrier updates. One sparse LDLᵀ factorisation per iteration (`kkt`), on a pattern fixed for the
 //! whole solve so that the fill-reducing ordering is computed once. No restoration phase: a
 //! line search that fails ends the solve as `SolverFailed`, and the caller may try again
 //! (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then the SQP).
 
 mod kkt;
+mod step;
 
 use crate::problem::OcpProblem;
 use crate::solution::{GpmSolution, SolveStats, SolveStatus};
@@ -28,6 +30,9 @@ pub struct IpmSettings {
     pub tol: f64,
     /// The first barrier parameter.
     pub mu_init: f64,
+    /// Mehrotra's predictor–corrector with the barrier it predicts (`step`), at least the
+    /// monotone rule's decrease; false: the monotone (Fiacco–McCormick) rule alone.
+    pub adaptive_mu: bool,
 }
 
 impl Default for IpmSettings {
@@ -36,6 +41,7 @@ impl Default for IpmSettings {
             max_iterations: 300,
             tol: 1e-7,
             mu_init: 0.1,
+            adaptive_mu: true,
         }
     }
 }
@@ -298,16 +304,17 @@ pub fn solve_ipm<P: OcpProblem>(
             .collect();
         let inv_sigma: Vec<f64> = sl.iter().zip(&lam).map(|(s, l)| s / l).collect();
         let k = kkt.get_or_insert_with(|| Kkt::new(nvar, m_eq, m_in, &w, &rows.a));
-        let mut rhs = vec![0.0; nvar + m_eq + m_in];
-        for v in 0..nvar {
-            let b = bounds[v];
-            rhs[v] = -(at.grad[v] + a_t_mult[v]) + b.lo.map_or(0.0, |l| mu / (z[v] - l))
-                - b.hi.map_or(0.0, |h| mu / (h - z[v]));
-        }
-        rhs[nvar..nvar + m_eq].copy_from_slice(&rows.b[..m_eq]);
-        for i in 0..m_in {
-            rhs[nvar + m_eq + i] = r_in[i] - mu / lam[i];
-        }
+        let pairs = step::Pairs {
+            bounds: &bounds,
+            z: &z,
+            zl: &zl,
+            zu: &zu,
+            sl: &sl,
+            lam: &lam,
+            m_eq,
+        };
+        let minus_grad: Vec<f64> = (0..nvar).map(|v| -(at.grad[v] + a_t_mult[v])).collect();
+        let rhs_for = |t: &step::Targets| pairs.rhs(&minus_grad, &rows.b[..m_eq], r_in, t);
         let t_qp = Instant::now();
         let newton = kkt::Newton {
             w: &w,
@@ -315,72 +322,76 @@ pub fn solve_ipm<P: OcpProblem>(
             sigma_z: &sigma_z,
             inv_sigma: &inv_sigma,
         };
-        let Some((sol, dw)) = k.solve(&newton, &rhs, delta_w_last) else {
+        // The barrier problem's Newton step, or with the adaptive barrier the affine-scaling
+        // predictor first (the same factorisation serves every solve of an iteration).
+        let first = if o.adaptive_mu {
+            step::Targets::uniform(0.0, nvar, m_in)
+        } else {
+            step::Targets::uniform(mu, nvar, m_in)
+        };
+        let Some((sol, dw)) = k.solve(&newton, &rhs_for(&first), delta_w_last) else {
             status = SolveStatus::SolverFailed {
                 reason: "the KKT matrix could not be factorised with the right inertia".into(),
             };
             break;
         };
+        let mut d = pairs.direction(sol, &first);
+        if o.adaptive_mu {
+            let target = mu_min.max(pairs.adaptive_mu(&d, primal.max(dual)));
+            if target < mu {
+                mu = target;
+                filter.clear();
+            }
+            // Mehrotra's corrector or the plain Newton step at the new μ, whichever the
+            // bounds let go further (the corrector alone: more iterations on 5 of the
+            // article's 8 legs).
+            let tau = (1.0 - mu).max(0.99);
+            let reach = |d: &step::Direction| {
+                let (p, q) = pairs.reach(d, tau);
+                p * q
+            };
+            let plain_t = step::Targets::uniform(mu, nvar, m_in);
+            let corr_t = step::Targets::corrected(mu, &d, m_eq);
+            let plain = k.resolve(&newton, &rhs_for(&plain_t));
+            let corr = k.resolve(&newton, &rhs_for(&corr_t));
+            let plain = plain.map(|x| pairs.direction(x, &plain_t));
+            let corr = corr.map(|x| pairs.direction(x, &corr_t));
+            d = match (plain, corr) {
+                (Some(p), Some(c)) if reach(&c) > reach(&p) => c,
+                (Some(p), _) => p,
+                (None, Some(c)) => c,
+                (None, None) => {
+                    status = SolveStatus::SolverFailed {
+                        reason: "the Newton step is not finite".into(),
+                    };
+                    break;
+                }
+            };
+        }
         stats.qp_time_s += t_qp.elapsed().as_secs_f64();
         if dw > 0.0 {
             stats.regularised_retries += 1;
         }
         delta_w_last = dw;
-        let dz = &sol[..nvar];
-        let dy = &sol[nvar..nvar + m_eq];
-        let dl = &sol[nvar + m_eq..];
-        let ds: Vec<f64> = (0..m_in)
-            .map(|i| (mu - sl[i] * lam[i] - sl[i] * dl[i]) / lam[i])
-            .collect();
-        let dzl: Vec<f64> = (0..nvar)
-            .map(|v| {
-                bounds[v].lo.map_or(0.0, |l| {
-                    mu / (z[v] - l) - zl[v] - zl[v] / (z[v] - l) * dz[v]
-                })
-            })
-            .collect();
-        let dzu: Vec<f64> = (0..nvar)
-            .map(|v| {
-                bounds[v].hi.map_or(0.0, |h| {
-                    mu / (h - z[v]) - zu[v] + zu[v] / (h - z[v]) * dz[v]
-                })
-            })
-            .collect();
-        // Fraction to the boundary.
-        let tau = (1.0 - mu).max(0.99);
-        let step_max = |x: &[f64], dx: &[f64]| -> f64 {
-            x.iter().zip(dx).fold(1.0f64, |a, (x, d)| {
-                if *d < 0.0 && *x > 0.0 {
-                    a.min(-tau * x / d)
-                } else {
-                    a
-                }
-            })
-        };
-        let lo_gap: Vec<f64> = (0..nvar)
-            .map(|v| bounds[v].lo.map_or(0.0, |l| z[v] - l))
-            .collect();
-        let hi_gap: Vec<f64> = (0..nvar)
-            .map(|v| bounds[v].hi.map_or(0.0, |h| h - z[v]))
-            .collect();
-        let neg_dz: Vec<f64> = dz.iter().map(|d| -d).collect();
-        // t_f moves by at most `SqpSettings::tf_trust` of itself per iteration (0.2, the
-        // SQP's trust bound): a first Newton step from a poor start can otherwise collapse
-        // it (seen on a 500-m turn-back: 85.6 s to 1.8 s in one step, and no acceptable
-        // step after; with 0.5 that leg converged in 3.0 s, with 0.2 in 0.21 s).
+        let (dz, dy, dl) = (
+            &d.sol[..nvar],
+            &d.sol[nvar..nvar + m_eq],
+            &d.sol[nvar + m_eq..],
+        );
+        let (ds, dzl, dzu) = (&d.ds, &d.dzl, &d.dzu);
+        // Fraction to the boundary; t_f moves by at most `SqpSettings::tf_trust` of itself
+        // per iteration (0.2, the SQP's trust bound): a first Newton step from a poor start
+        // can otherwise collapse it (seen on a 500-m turn-back: 85.6 s to 1.8 s in one step,
+        // and no acceptable step after; with 0.5 that leg converged in 3.0 s, with 0.2 in
+        // 0.21 s).
         let t = lay.t;
         let tf_cap = if dz[t] != 0.0 {
             (s.tf_trust * z[t] / dz[t].abs()).min(1.0)
         } else {
             1.0
         };
-        let alpha_max = step_max(&sl, &ds)
-            .min(step_max(&lo_gap, dz))
-            .min(step_max(&hi_gap, &neg_dz))
-            .min(tf_cap);
-        let alpha_dual = step_max(&lam, dl)
-            .min(step_max(&zl, &dzl))
-            .min(step_max(&zu, &dzu));
+        let (reach_p, alpha_dual) = pairs.reach(&d, (1.0 - mu).max(0.99));
+        let alpha_max = reach_p.min(tf_cap);
         // Filter line search on (θ, φ_μ).
         let th = theta(&c, r_in, &sl);
         let phi = barrier(at.f, &z, &sl, mu);
@@ -399,7 +410,7 @@ pub fn solve_ipm<P: OcpProblem>(
         let mut accepted = None;
         while alpha > 1e-12 {
             let zt: Vec<f64> = z.iter().zip(dz).map(|(a, b)| a + alpha * b).collect();
-            let st: Vec<f64> = sl.iter().zip(&ds).map(|(a, b)| a + alpha * b).collect();
+            let st: Vec<f64> = sl.iter().zip(ds).map(|(a, b)| a + alpha * b).collect();
             let (ct, rt) = tr.ipm_trial_rows(&zt, &at, &a_dz, alpha);
             let tht = theta(&ct, &rt, &st);
             let phit = barrier(tr.objective(&zt), &zt, &st, mu);
