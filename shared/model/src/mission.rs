@@ -130,6 +130,9 @@ pub enum CostModel {
     /// The time of the fastest speed profile along CBC paths at the turns each speed allows,
     /// bounded below by the energy change (`uavmp_paths::flight_time`).
     FlightTime,
+    /// The flight-time model with a correction fitted to flown t_f of the random study's legs,
+    /// on legs like those (`uavmp_paths::calibrated`).
+    Calibrated,
 }
 
 impl CostModel {

@@ -272,7 +272,8 @@ fn the_json_schema_names_exactly_the_fields_the_parser_takes() {
     m.aircraft
         .insert("full".into(), serde_json::from_value(all).unwrap());
     m.origin = Some(serde_json::from_str(r#"{"lat_deg": 52, "lon_deg": 5}"#).unwrap());
-    m.cost_model = uavmp_model::CostModel::FlightTime;
+    m.cost_model = uavmp_model::CostModel::Calibrated;
+    m.refine_rounds = Some(3);
     let v = serde_json::to_value(&m).unwrap();
     assert_eq!(keys(&v), props(&schema));
     let defs = &schema["$defs"];

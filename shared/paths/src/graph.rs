@@ -129,6 +129,14 @@ pub fn plan_edge(
                 .ok()
                 .map(|f| f.time_s)
         }
+        (CostModel::Calibrated, Ok(p)) => crate::calibrated::calibrated_time(
+            &spec.from_state,
+            &spec.to_state,
+            obstacles,
+            aircraft,
+            p.length_m(),
+        )
+        .ok(),
         _ => None,
     };
     Edge {

@@ -3,6 +3,7 @@
 //! segment solved as convex SOCPs with Clarabel, and the mission's edge-cost graph.
 
 pub mod bspline;
+pub mod calibrated;
 pub mod cbc;
 pub mod classes;
 pub mod dubins;
