@@ -198,20 +198,23 @@ pub fn run(cmd: ExperimentCmd) -> Result<()> {
                 &FidelityOptions { missions, seed },
                 &progress_bar("GPM legs"),
             )?;
-            println!(
-                "{:<28} {:>6} {:>10} {:>12} {:>10} {:>14} {:>10}",
-                "mission", "failed", "article", "flight_time", "loop_art", "loop_flight", "optimal"
-            );
+            let head: String = uavmp_experiments::fidelity::METHODS
+                .iter()
+                .map(|m| format!(" {m:>16}"))
+                .collect();
+            println!("{:<28} {:>6}{head}", "mission", "failed");
             for row in &r.rows {
-                let f: Vec<String> = row
+                let f: String = row
                     .f
                     .iter()
-                    .map(|x| x.map_or("not flown".into(), |v| format!("{v:.1}")))
+                    .map(|x| {
+                        format!(
+                            " {:>16}",
+                            x.map_or("not flown".into(), |v| format!("{v:.1}"))
+                        )
+                    })
                     .collect();
-                println!(
-                    "{:<28} {:>6} {:>10} {:>12} {:>10} {:>14} {:>10}",
-                    row.mission, row.legs_failed, f[0], f[1], f[2], f[3], f[4]
-                );
+                println!("{:<28} {:>6}{f}", row.mission, row.legs_failed);
             }
             for f in &r.files {
                 println!("wrote {}", f.display());

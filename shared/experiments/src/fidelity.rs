@@ -36,16 +36,29 @@ impl Default for FidelityOptions {
 /// Shapes of the missions, taken in turn: (UAVs, targets, domes).
 pub const SHAPES: [(usize, usize, usize); 2] = [(3, 6, 2), (4, 8, 3)];
 
-/// The methods compared, in the table's order.
-pub const METHODS: [&str; 5] = [
+/// The methods compared, in the table's order: the hierarchy and the closed loop on each
+/// cost model of [`MODELS`], then the optimum on flown costs.
+pub const METHODS: [&str; 7] = [
     "article",
     "flight_time",
+    "calibrated",
     "loop_article",
     "loop_flight_time",
+    "loop_calibrated",
     "optimal",
 ];
 
-const HEADER: &str = "mission,uavs,targets,domes,legs,legs_failed,F_article,F_flight_time,F_loop_article,F_loop_flight_time,F_optimal,optimal_proven,rounds_loop_article,rounds_loop_flight_time";
+/// The stage-1 cost models the hierarchy and the loop start from.
+const MODELS: [CostModel; 3] = [
+    CostModel::Article,
+    CostModel::FlightTime,
+    CostModel::Calibrated,
+];
+
+/// Index of the optimum in [`METHODS`].
+const OPTIMAL: usize = 6;
+
+const HEADER: &str = "mission,uavs,targets,domes,legs,legs_failed,F_article,F_flight_time,F_calibrated,F_loop_article,F_loop_flight_time,F_loop_calibrated,F_optimal,optimal_proven,rounds_loop_article,rounds_loop_flight_time,rounds_loop_calibrated";
 
 /// One mission's row.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,9 +71,10 @@ pub struct FidelityRow {
     pub legs_failed: usize,
     /// F under flown times of each method of [`METHODS`]; `None` where its assignment needs
     /// a leg GPM could not fly.
-    pub f: [Option<f64>; 5],
+    pub f: [Option<f64>; 7],
     pub optimal_proven: bool,
-    pub rounds: [usize; 2],
+    /// Rounds of the closed loop from each cost model.
+    pub rounds: [usize; 3],
 }
 
 impl FidelityRow {
@@ -70,8 +84,9 @@ impl FidelityRow {
             .iter()
             .map(|x| x.map_or(String::new(), |v| format!("{v:.3}")))
             .collect();
+        let rounds: Vec<String> = self.rounds.iter().map(|r| r.to_string()).collect();
         format!(
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             self.mission,
             self.uavs,
             self.targets,
@@ -80,14 +95,13 @@ impl FidelityRow {
             self.legs_failed,
             f.join(","),
             self.optimal_proven,
-            self.rounds[0],
-            self.rounds[1]
+            rounds.join(",")
         )
     }
 
     fn parse(line: &str) -> Option<FidelityRow> {
         let c: Vec<&str> = line.split(',').collect();
-        if c.len() != 14 {
+        if c.len() != 17 {
             return None;
         }
         let f = |s: &str| -> Option<Option<f64>> {
@@ -104,9 +118,21 @@ impl FidelityRow {
             domes: c[3].parse().ok()?,
             legs: c[4].parse().ok()?,
             legs_failed: c[5].parse().ok()?,
-            f: [f(c[6])?, f(c[7])?, f(c[8])?, f(c[9])?, f(c[10])?],
-            optimal_proven: c[11].parse().ok()?,
-            rounds: [c[12].parse().ok()?, c[13].parse().ok()?],
+            f: [
+                f(c[6])?,
+                f(c[7])?,
+                f(c[8])?,
+                f(c[9])?,
+                f(c[10])?,
+                f(c[11])?,
+                f(c[12])?,
+            ],
+            optimal_proven: c[13].parse().ok()?,
+            rounds: [
+                c[14].parse().ok()?,
+                c[15].parse().ok()?,
+                c[16].parse().ok()?,
+            ],
         })
     }
 }
@@ -191,12 +217,17 @@ pub fn judge_mission(
     flown: &HashMap<usize, Option<f64>>,
     opts: &PlanOptions,
 ) -> Result<FidelityRow, ExperimentError> {
-    let mut mb = m.clone();
-    mb.cost_model = CostModel::FlightTime;
-    let edges_b = mission_graph(&mb);
-    debug_assert!(edges.iter().zip(&edges_b).all(|(a, b)| a.spec == b.spec));
-    let (f_loop_a, rounds_a) = loop_f(m, &edges, &flown, opts)?;
-    let (f_loop_b, rounds_b) = loop_f(&mb, &edges_b, &flown, opts)?;
+    let mut hierarchy = [None; 3];
+    let mut looped = [None; 3];
+    let mut rounds = [0; 3];
+    for (k, model) in MODELS.into_iter().enumerate() {
+        let mut mk = m.clone();
+        mk.cost_model = model;
+        let edges_k = mission_graph(&mk);
+        debug_assert!(edges.iter().zip(&edges_k).all(|(a, b)| a.spec == b.spec));
+        hierarchy[k] = hierarchy_f(&mk, &edges_k, flown, opts)?;
+        (looped[k], rounds[k]) = loop_f(&mk, &edges_k, flown, opts)?;
+    }
     let best = assign(
         m,
         &flown_table(&edges, &flown),
@@ -212,14 +243,16 @@ pub fn judge_mission(
         legs: flown.len(),
         legs_failed: flown.values().filter(|t| t.is_none()).count(),
         f: [
-            hierarchy_f(m, &edges, &flown, opts)?,
-            hierarchy_f(&mb, &edges_b, &flown, opts)?,
-            f_loop_a,
-            f_loop_b,
+            hierarchy[0],
+            hierarchy[1],
+            hierarchy[2],
+            looped[0],
+            looped[1],
+            looped[2],
             Some(best.objective),
         ],
         optimal_proven: best.proven_optimal,
-        rounds: [rounds_a, rounds_b],
+        rounds,
     })
 }
 
@@ -341,14 +374,14 @@ fn mission_graph_size(m: &Mission) -> usize {
 
 /// Gap (%) of a method's F over the optimum on flown costs.
 fn gap(r: &FidelityRow, k: usize) -> Option<f64> {
-    Some((r.f[k]? / r.f[4]? - 1.0) * 100.0)
+    Some((r.f[k]? / r.f[OPTIMAL]? - 1.0) * 100.0)
 }
 
 /// `summary.csv` (per method: missions it flew, mean and largest gap over the optimum, and
 /// how often it found it) and the figure of the gaps per mission.
 fn write_summary(out: &Path, rows: &[FidelityRow]) -> Result<Vec<PathBuf>, ExperimentError> {
     let mut t = String::from("method,missions,flyable,gap_mean_pct,gap_max_pct,optimum_found\n");
-    for (k, name) in METHODS.iter().enumerate().take(4) {
+    for (k, name) in METHODS.iter().enumerate().take(OPTIMAL) {
         let gaps: Vec<f64> = rows.iter().filter_map(|r| gap(r, k)).collect();
         let mean = gaps.iter().sum::<f64>() / gaps.len().max(1) as f64;
         let max = gaps.iter().copied().fold(0.0, f64::max);
@@ -367,17 +400,20 @@ fn write_summary(out: &Path, rows: &[FidelityRow]) -> Result<Vec<PathBuf>, Exper
         title: "F under flown times over the optimum on flown costs".into(),
         x_label: "mission".into(),
         y_label: "gap (%)".into(),
-        markers: METHODS[..4]
+        markers: METHODS[..OPTIMAL]
             .iter()
             .enumerate()
             .map(|(k, name)| Markers {
                 label: Some((*name).into()),
                 colour: PALETTE[k],
+                // The hierarchy filled, the loop hollow.
                 shape: [
                     Shape::Square,
                     Shape::Circle,
-                    Shape::HollowCircle,
                     Shape::Cross,
+                    Shape::HollowCircle,
+                    Shape::HollowCircle,
+                    Shape::HollowCircle,
                 ][k],
                 points: rows
                     .iter()
