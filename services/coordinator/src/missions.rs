@@ -294,26 +294,8 @@ impl Coordinator {
             let Some(text) = self.store.leg(id, k) else {
                 return self.fail(id, format!("stored leg {k} is missing"));
             };
-            #[derive(serde::Deserialize)]
-            struct Status {
-                trajectory: Traj,
-                coordinator_check: Option<Check>,
-            }
-            #[derive(serde::Deserialize)]
-            struct Traj {
-                status: String,
-            }
-            #[derive(serde::Deserialize)]
-            struct Check {
-                flyable: bool,
-            }
-            // Converged: the solver says it converged (which no one can check cheaply) and
-            // this process flew its controls and found them flyable.
-            match serde_json::from_str::<Status>(&text) {
-                Ok(s) => {
-                    converged &= s.trajectory.status == "converged"
-                        && s.coordinator_check.is_some_and(|c| c.flyable)
-                }
+            match refine::leg_outcome(&text) {
+                Ok((ok, _)) => converged &= ok,
                 Err(e) => return self.fail(id, format!("stored leg {k}: {e}")),
             }
             match RawValue::from_string(text) {

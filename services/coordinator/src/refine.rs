@@ -40,8 +40,9 @@ fn aircraft_of(m: &Mission, uav: u32) -> Result<String, String> {
         .ok_or_else(|| format!("the plan names UAV {uav}, which the mission does not have"))
 }
 
-/// A stored leg's flown t_f: converged and flyable by the coordinator's check, else None.
-fn flown_t_f(leg_json: &str) -> Result<Option<f64>, String> {
+/// A stored leg's verdict: converged by its solver and flyable by this process's own flight
+/// of its controls (the solver's word alone no one can check cheaply), and its t_f.
+pub(crate) fn leg_outcome(leg_json: &str) -> Result<(bool, f64), String> {
     #[derive(serde::Deserialize)]
     struct Leg {
         trajectory: Traj,
@@ -57,11 +58,14 @@ fn flown_t_f(leg_json: &str) -> Result<Option<f64>, String> {
         flyable: bool,
     }
     let l: Leg = serde_json::from_str(leg_json).map_err(|e| e.to_string())?;
-    let ok = l.trajectory.status == "converged"
-        && l.coordinator_check.is_some_and(|c| c.flyable)
-        && l.trajectory.t_f_s.is_finite()
-        && l.trajectory.t_f_s > 0.0;
-    Ok(ok.then_some(l.trajectory.t_f_s))
+    let ok = l.trajectory.status == "converged" && l.coordinator_check.is_some_and(|c| c.flyable);
+    Ok((ok, l.trajectory.t_f_s))
+}
+
+/// A stored leg's flown t_f: `leg_outcome`'s when it is good and positive, else None.
+fn flown_t_f(leg_json: &str) -> Result<Option<f64>, String> {
+    let (ok, t_f) = leg_outcome(leg_json)?;
+    Ok((ok && t_f.is_finite() && t_f > 0.0).then_some(t_f))
 }
 
 impl StoredRefine {
@@ -94,18 +98,21 @@ impl StoredRefine {
 }
 
 impl Coordinator {
-    fn mission_of(&self, id: &str) -> Result<Arc<Mission>, String> {
+    /// The mission parsed from its text, once (kept in its entry for later calls).
+    pub(crate) fn mission_of(&self, id: &str) -> Result<Arc<Mission>, String> {
         let (text, parsed) = {
             let ms = self.missions.lock().unwrap();
             let e = ms.get(id).ok_or("the mission is gone")?;
             (e.text.clone(), e.parsed.clone())
         };
-        match parsed {
-            Some(m) => Ok(m),
-            None => Ok(Arc::new(
-                parse_mission("mission", &text).map_err(|e| e.to_string())?,
-            )),
+        if let Some(m) = parsed {
+            return Ok(m);
         }
+        let m = Arc::new(parse_mission("mission", &text).map_err(|e| e.to_string())?);
+        if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
+            e.parsed = Some(m.clone());
+        }
+        Ok(m)
     }
 
     /// Stores `plan` and makes it the mission's.

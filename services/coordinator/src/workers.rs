@@ -456,23 +456,13 @@ impl Coordinator {
     /// controls (`uavmp_pipeline::received`); the leg with the check's figures added as
     /// `coordinator_check`, or why it is forged or corrupt.
     pub(crate) fn check_leg(&self, id: &str, leg: u32, leg_json: &str) -> Result<String, String> {
-        let (text, parsed, planned) = {
+        let planned = {
             let ms = self.missions.lock().unwrap();
             let e = ms.get(id).ok_or("the mission is gone")?;
             let p = e.plan.as_ref().ok_or("the mission has no plan")?;
-            let l = p.legs.get(leg as usize).ok_or("no such leg")?.clone();
-            (e.text.clone(), e.parsed.clone(), l)
+            *p.legs.get(leg as usize).ok_or("no such leg")?
         };
-        let m = match parsed {
-            Some(m) => m,
-            None => {
-                let m = Arc::new(parse_mission("mission", &text).map_err(|e| e.to_string())?);
-                if let Some(e) = self.missions.lock().unwrap().get_mut(id) {
-                    e.parsed = Some(m.clone());
-                }
-                m
-            }
-        };
+        let m = self.mission_of(id)?;
         let check = check_received_leg(
             &m,
             planned.uav,

@@ -10,7 +10,7 @@
 use std::path::Path;
 use uavmp_experiments::random::{numbered, read_samples};
 use uavmp_model::Aircraft;
-use uavmp_paths::calibrated::{WEIGHTS, calibrated_time, features};
+use uavmp_paths::calibrated::{WEIGHTS, calibrate, features};
 use uavmp_paths::classes::{LegClass, random_legs};
 use uavmp_paths::flight_time::flight_time;
 use uavmp_paths::hard::{HardKind, hard_legs};
@@ -81,7 +81,7 @@ fn main() {
         };
         let art = p.length_m() / (0.5 * (from.v + to.v));
         let ft = flight_time(from, to, obs, &ac).unwrap();
-        let cal = calibrated_time(from, to, obs, &ac, p.length_m()).unwrap();
+        let cal = calibrate(ft.time_s, from, to, p.length_m());
         if study == "random"
             && let Some(f) = features(from, to, p.length_m())
         {

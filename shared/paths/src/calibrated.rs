@@ -52,8 +52,16 @@ pub fn features(from: &StateRad, to: &StateRad, length_m: f64) -> Option<[f64; 6
     Some([1.0, a0, a1, a0 * a0, a1 * a1, excess])
 }
 
-/// The calibrated estimate (s) of a leg whose CBC path (`plan`) is `cbc_length_m` long:
-/// `flight_time` corrected where the leg is inside `DOMAIN`.
+/// A flight-time estimate `t` (s) corrected where the leg, whose CBC path is `cbc_length_m`
+/// long, is inside `DOMAIN`.
+pub fn calibrate(t: f64, from: &StateRad, to: &StateRad, cbc_length_m: f64) -> f64 {
+    match features(from, to, cbc_length_m) {
+        Some(f) => t * f.iter().zip(WEIGHTS).map(|(f, w)| f * w).sum::<f64>().exp(),
+        None => t,
+    }
+}
+
+/// The calibrated estimate (s) of a leg whose CBC path (`plan`) is `cbc_length_m` long.
 pub fn calibrated_time(
     from: &StateRad,
     to: &StateRad,
@@ -62,8 +70,5 @@ pub fn calibrated_time(
     cbc_length_m: f64,
 ) -> Result<f64, NoPath> {
     let t = flight_time(from, to, obstacles, ac)?.time_s;
-    Ok(match features(from, to, cbc_length_m) {
-        Some(f) => t * f.iter().zip(WEIGHTS).map(|(f, w)| f * w).sum::<f64>().exp(),
-        None => t,
-    })
+    Ok(calibrate(t, from, to, cbc_length_m))
 }

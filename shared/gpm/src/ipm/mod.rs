@@ -343,8 +343,8 @@ pub fn solve_ipm<P: OcpProblem>(
                 filter.clear();
             }
             // Mehrotra's corrector or the plain Newton step at the new μ, whichever the
-            // bounds let go further (the corrector alone: more iterations on 5 of the
-            // article's 8 legs).
+            // bounds let go further (the corrector alone: more iterations on 6 of the
+            // article's 8 legs, 670 instead of 448 in all).
             let tau = (1.0 - mu).max(0.99);
             let reach = |d: &step::Direction| {
                 let (p, q) = pairs.reach(d, tau);
