@@ -31,7 +31,7 @@ struct Args {
     /// Every QP by Clarabel (no dual active-set warm starts).
     #[arg(long)]
     no_active_set: bool,
-    /// LG points per interval.
+    /// LG points per interval (intervals then at most 1.25 s per point unless --max-interval).
     #[arg(long)]
     n: Option<usize>,
     /// Longest interval (s) of the mesh.
@@ -86,6 +86,7 @@ fn main() {
     }
     if let Some(n) = a.n {
         opts.points_per_interval = n;
+        opts.max_interval_s = uavmp_gpm::SECONDS_PER_POINT * n as f64;
     }
     if let Some(h) = a.max_interval {
         opts.max_interval_s = h;

@@ -50,7 +50,7 @@ struct Args {
     /// The mesh's duration margin (`LegOptions::duration_margin`).
     #[arg(long)]
     margin: Option<f64>,
-    /// LG points per interval.
+    /// LG points per interval (intervals then at most 1.25 s per point unless --max-interval).
     #[arg(long)]
     n: Option<usize>,
     /// Longest interval (s) of the mesh.
@@ -84,6 +84,7 @@ fn main() {
     }
     if let Some(n) = a.n {
         opts.points_per_interval = n;
+        opts.max_interval_s = uavmp_gpm::SECONDS_PER_POINT * n as f64;
     }
     if a.no_refine {
         opts.refine_above_m = None;

@@ -22,11 +22,23 @@ pub const COARSE_START_S: f64 = 30.0;
 /// End error (m) above which a converged leg is refined (the target is ≤ 12 m).
 pub const REFINE_ABOVE_M: f64 = 8.0;
 
+/// LG points per interval of a leg's mesh. The prototype's 8 points per ≤ 10-s interval
+/// (docs/prototype-notes.md) and 5 per ≤ 6.25 s put the same 0.8 nodes per second on a
+/// leg; with 5 each interval's block of the KKT system is smaller, and on the article's and
+/// 120 random legs from CI the interior point took 69 instead of 102 s in all, 128/128
+/// converged and flyable, worst end error 4.2 m, mean t_f −0.002 % (docs/benchmarks.md,
+/// decision 0027).
+pub const POINTS_PER_INTERVAL: usize = 5;
+
+/// Longest interval (s) per LG point: the mesh's node spacing (8 points per 10 s before,
+/// 5 per 6.25 s now; `LegOptions::with_points`).
+pub const SECONDS_PER_POINT: f64 = 1.25;
+
 /// How a leg is meshed and solved.
 #[derive(Debug, Clone)]
 pub struct LegOptions {
     pub points_per_interval: usize,
-    /// Intervals are at most this long at the guessed duration (docs/prototype-notes.md: ~10 s).
+    /// Intervals are at most this long at the guessed duration (`SECONDS_PER_POINT` per point).
     pub max_interval_s: f64,
     pub min_intervals: usize,
     /// The guessed duration is stretched by this factor when sizing the mesh, because
@@ -55,8 +67,8 @@ pub struct LegOptions {
 impl Default for LegOptions {
     fn default() -> Self {
         LegOptions {
-            points_per_interval: 8,
-            max_interval_s: 10.0,
+            points_per_interval: POINTS_PER_INTERVAL,
+            max_interval_s: SECONDS_PER_POINT * POINTS_PER_INTERVAL as f64,
             min_intervals: 4,
             duration_margin: 1.1,
             mesh_duration_s: None,
@@ -77,6 +89,16 @@ impl Default for LegOptions {
 }
 
 impl LegOptions {
+    /// The defaults with `n` LG points per interval at the same node spacing (intervals of
+    /// at most `SECONDS_PER_POINT` × n).
+    pub fn with_points(n: usize) -> LegOptions {
+        LegOptions {
+            points_per_interval: n,
+            max_interval_s: SECONDS_PER_POINT * n as f64,
+            ..LegOptions::default()
+        }
+    }
+
     /// One mesh solved by the chosen method: the interior point when set (the SQP where it
     /// fails: the SQP's statistics then include the interior point's), else the SQP.
     fn solve_mesh(
