@@ -201,8 +201,15 @@ impl Kkt {
                     );
                     match QDLDLFactorisation::new(&csc, Some(settings)) {
                         Ok(f) => {
+                            // Multiply–adds of one numerical factorisation: column j of
+                            // L with c entries updates c(c+1)/2 entries of the rest.
+                            let flops: usize =
+                                f.L.colptr
+                                    .windows(2)
+                                    .map(|w| (w[1] - w[0]) * (w[1] - w[0] + 1) / 2)
+                                    .sum();
                             tracing::debug!(
-                                "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {} in L",
+                                "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {} in L, {flops} multiply-adds per factorisation",
                                 f.nnzA(),
                                 f.nnzL()
                             );

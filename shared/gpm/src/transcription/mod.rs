@@ -15,6 +15,9 @@ pub const MAX_DIM: usize = 32;
 /// Path constraints per node on the stack; a problem keeps to the ones that matter to it
 /// (the aircraft leg: the domes near its guess, `AircraftLeg::obstacles`).
 pub const MAX_PATH: usize = 64;
+
+/// States plus controls up to which `fs`/`gs` use a small stack buffer (the aircraft: 11).
+const SMALL_DIM: usize = 16;
 /// Points per gap between support points where the polynomials are bounded too.
 pub const BETWEEN_PER_GAP: usize = 2;
 /// Values of the constraints at one iterate.
@@ -68,6 +71,9 @@ pub struct Transcription<'a, P: OcpProblem> {
     pub jg_pat: Vec<(usize, usize)>,
     /// Pairs (a ≤ b) of (x, u) with a nonzero second derivative of f or g.
     pub hess_pairs: Vec<(usize, usize)>,
+    /// Per pair of `hess_pairs`: whether f, and whether g, has that second derivative (the
+    /// other need not be evaluated for it).
+    hess_parts: Vec<(bool, bool)>,
     /// Variables of the per-node Hessian block (in (x, u) numbering); t_f is appended.
     pub block_vars: Vec<usize>,
     /// Per interval, the points between and beyond its nodes where the state and control
@@ -139,6 +145,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             jf_pat: Vec::new(),
             jg_pat: Vec::new(),
             hess_pairs: Vec::new(),
+            hess_parts: Vec::new(),
             block_vars: Vec::new(),
             between: Vec::new(),
             between_vars: p.bounded_between_nodes(),
@@ -179,7 +186,8 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         };
         let mut jf_nz = vec![false; n * nz];
         let mut jg_nz = vec![false; np * nz];
-        let mut h_nz = vec![false; nz * nz];
+        let mut hf_nz = vec![false; nz * nz];
+        let mut hg_nz = vec![false; nz * nz];
         for _ in 0..3 {
             let mut z: Vec<f64> = Vec::with_capacity(nz);
             for i in 0..n {
@@ -199,13 +207,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             for a in 0..nz {
                 for b in a..nz {
                     let (hf, hg) = self.second_derivative(&z, a, b);
-                    if hf
-                        .iter()
-                        .chain(hg.iter())
-                        .any(|v| *v != 0.0 || !v.is_finite())
-                    {
-                        h_nz[a * nz + b] = true;
-                    }
+                    let nonzero = |v: &f64| *v != 0.0 || !v.is_finite();
+                    hf_nz[a * nz + b] |= hf.iter().any(nonzero);
+                    hg_nz[a * nz + b] |= hg.iter().any(nonzero);
                 }
             }
         }
@@ -222,7 +226,12 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             .collect();
         self.hess_pairs = (0..nz)
             .flat_map(|a| (a..nz).map(move |b| (a, b)))
-            .filter(|&(a, b)| h_nz[a * nz + b])
+            .filter(|&(a, b)| hf_nz[a * nz + b] || hg_nz[a * nz + b])
+            .collect();
+        self.hess_parts = self
+            .hess_pairs
+            .iter()
+            .map(|&(a, b)| (hf_nz[a * nz + b], hg_nz[a * nz + b]))
             .collect();
         // t_f multiplies f, so the block couples t_f with every column f depends on.
         let mut bv: Vec<usize> = self
@@ -243,20 +252,37 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
     /// Scaled dynamics: d(x/sx)/d(t/ts) = f(x, u)·ts/sx.
     #[inline]
     pub fn fs<S: Scalar>(&self, z: &[S], out: &mut [S]) {
+        // A buffer just large enough: these run once per node and per derivative pair, and
+        // zeroing 2 × MAX_DIM hyper-duals each time was 5 % of a leg's time.
+        if self.lay.n + self.lay.m <= SMALL_DIM {
+            self.fs_in::<S, SMALL_DIM>(z, out)
+        } else {
+            self.fs_in::<S, { 2 * MAX_DIM }>(z, out)
+        }
+    }
+
+    #[inline]
+    fn fs_in<S: Scalar, const K: usize>(&self, z: &[S], out: &mut [S]) {
         let (n, m) = (self.lay.n, self.lay.m);
-        let zero = S::from(0.0);
-        let mut x = [zero; MAX_DIM];
-        let mut u = [zero; MAX_DIM];
-        for i in 0..n {
-            x[i] = z[i] * self.sx[i];
-        }
-        for i in 0..m {
-            u[i] = z[n + i] * self.su[i];
-        }
-        self.p.dynamics(&x[..n], &u[..m], &mut out[..n]);
+        let xu = self.unscaled::<S, K>(z);
+        self.p.dynamics(&xu[..n], &xu[n..n + m], &mut out[..n]);
         for i in 0..n {
             out[i] *= self.ts / self.sx[i];
         }
+    }
+
+    /// (x, u) in physical units from the scaled node values, in one buffer.
+    #[inline]
+    fn unscaled<S: Scalar, const K: usize>(&self, z: &[S]) -> [S; K] {
+        let (n, m) = (self.lay.n, self.lay.m);
+        let mut xu = [S::from(0.0); K];
+        for i in 0..n {
+            xu[i] = z[i] * self.sx[i];
+        }
+        for i in 0..m {
+            xu[n + i] = z[n + i] * self.su[i];
+        }
+        xu
     }
 
     #[inline]
@@ -264,17 +290,19 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         if self.n_path == 0 {
             return;
         }
+        if self.lay.n + self.lay.m <= SMALL_DIM {
+            self.gs_in::<S, SMALL_DIM>(z, out)
+        } else {
+            self.gs_in::<S, { 2 * MAX_DIM }>(z, out)
+        }
+    }
+
+    #[inline]
+    fn gs_in<S: Scalar, const K: usize>(&self, z: &[S], out: &mut [S]) {
         let (n, m) = (self.lay.n, self.lay.m);
-        let zero = S::from(0.0);
-        let mut x = [zero; MAX_DIM];
-        let mut u = [zero; MAX_DIM];
-        for i in 0..n {
-            x[i] = z[i] * self.sx[i];
-        }
-        for i in 0..m {
-            u[i] = z[n + i] * self.su[i];
-        }
-        self.p.path(&x[..n], &u[..m], &mut out[..self.n_path]);
+        let xu = self.unscaled::<S, K>(z);
+        self.p
+            .path(&xu[..n], &xu[n..n + m], &mut out[..self.n_path]);
     }
 
     /// f, g and their Jacobians at node values `z` = (x, u) scaled, over the columns `cols`.
@@ -441,16 +469,34 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let nb = bv.len() + 1;
         let mut h = vec![0.0; nb * nb];
         let pos = |v: usize| bv.iter().position(|&b| b == v).unwrap();
-        let zk = self.node_z(z, node);
-        for &(a, b) in &self.hess_pairs {
-            let (hf, hg) = self.second_derivative(zk, a, b);
+        // One hyper-dual evaluation per pair with curvature, of f or g only where only that
+        // one has it; the buffers are made once per node.
+        let np = self.n_path;
+        let mut zd: Vec<HyperDual64> = self
+            .node_z(z, node)
+            .iter()
+            .map(|&v| HyperDual64::from(v))
+            .collect();
+        let mut fd = vec![HyperDual64::from(0.0); n];
+        let mut gd = vec![HyperDual64::from(0.0); np];
+        for (&(a, b), &(in_f, in_g)) in self.hess_pairs.iter().zip(&self.hess_parts) {
+            zd[a].eps1 = 1.0;
+            zd[b].eps2 = 1.0;
             let mut s = 0.0;
-            for i in 0..n {
-                s -= half * t * mu[i] * hf[i];
+            if in_f {
+                self.fs(&zd, &mut fd);
+                for i in 0..n {
+                    s -= half * t * mu[i] * fd[i].eps1eps2;
+                }
             }
-            for (i, zi) in zeta.iter().enumerate() {
-                s -= zi * hg[i];
+            if in_g {
+                self.gs(&zd, &mut gd);
+                for (zi, g) in zeta.iter().zip(&gd) {
+                    s -= zi * g.eps1eps2;
+                }
             }
+            zd[a].eps1 = 0.0;
+            zd[b].eps2 = 0.0;
             let (pa, pb) = (pos(a), pos(b));
             h[pa * nb + pb] = s;
             h[pb * nb + pa] = s;
