@@ -397,6 +397,15 @@ pub fn solve_leg_si(
         &straight_line_guess(start, end, other),
         opts,
     );
+    tracing::debug!(
+        "both turn directions from SI: the shorter way {:?} t_f {:.3} s in {:.0} ms, the other {:?} t_f {:.3} s in {:.0} ms",
+        first.gpm.status,
+        first.gpm.t_f,
+        first.gpm.stats.time_s * 1e3,
+        second.gpm.status,
+        second.gpm.t_f,
+        second.gpm.stats.time_s * 1e3
+    );
     let key = |s: &LegSolution| (!s.gpm.status.is_converged(), s.gpm.t_f);
     if key(&second) < key(&first) {
         second
