@@ -303,6 +303,27 @@ pub fn solve_planned_leg(
     }
 }
 
+/// Solves `legs` on rayon's pool; the results in `legs`' order, `progress(done, total)` as
+/// they finish. (Longest legs first was measured: no gain over rayon's work stealing, 21.3 /
+/// 22.0 s against 23.2 / 21.3 s on the 7 × 34 mission.)
+pub fn solve_legs(
+    m: &Mission,
+    legs: &[PlannedLeg],
+    edges: &[Edge],
+    opts: &PlanOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<LegResult> {
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    legs.par_iter()
+        .map(|l| {
+            let r = solve_planned_leg(m, l.uav, l.index, &edges[l.edge], opts);
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+            progress(n, legs.len());
+            r
+        })
+        .collect()
+}
+
 /// Plans a mission; `progress(done, total)` is called as legs finish.
 pub fn plan_mission(
     m: &Mission,
@@ -312,18 +333,7 @@ pub fn plan_mission(
     let t0 = Instant::now();
     let head = plan_head(m, opts)?;
     let t2 = Instant::now();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let total = head.legs.len();
-    let legs: Vec<LegResult> = head
-        .legs
-        .par_iter()
-        .map(|l| {
-            let r = solve_planned_leg(m, l.uav, l.index, &head.edges[l.edge], opts);
-            let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-            progress(n, total);
-            r
-        })
-        .collect();
+    let legs = solve_legs(m, &head.legs, &head.edges, opts, progress);
     let t_legs = t2.elapsed().as_secs_f64() * 1e3;
     let all_legs_converged = legs.iter().all(|l| l.trajectory.status == "converged");
     Ok(MissionResult {

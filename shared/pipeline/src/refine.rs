@@ -7,9 +7,8 @@
 use crate::assignment::{CostTable, evaluate_routes};
 use crate::plan::{
     LegResult, MissionResult, PlanError, PlanOptions, PlannedLeg, Timings, assign_mission, legs_of,
-    solve_planned_leg,
+    solve_legs,
 };
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::time::Instant;
@@ -173,15 +172,10 @@ pub fn plan_mission_refined(
     let mut t_legs_ms = 0.0;
     let outcome = closed_loop(m, &edges, opts, rounds, &mut |todo| {
         let t1 = Instant::now();
-        let done = std::sync::atomic::AtomicUsize::new(0);
         let legs: Vec<(usize, LegResult)> = todo
-            .par_iter()
-            .map(|l| {
-                let r = solve_planned_leg(m, l.uav, l.index, &edges[l.edge], opts);
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-                progress(n, todo.len());
-                (l.edge, r)
-            })
+            .iter()
+            .map(|l| l.edge)
+            .zip(solve_legs(m, todo, &edges, opts, progress))
             .collect();
         t_legs_ms += t1.elapsed().as_secs_f64() * 1e3;
         let t_f = legs
