@@ -104,28 +104,35 @@ impl<P: OcpProblem> Transcription<'_, P> {
     /// Scaled dynamics: d(x/sx)/d(t/ts) = f(x, u)·ts/sx.
     #[inline]
     pub fn fs<S: Scalar>(&self, z: &[S], out: &mut [S]) {
-        // A buffer just large enough: these run once per node and per derivative pair, and
-        // zeroing 2 × MAX_DIM hyper-duals each time was 5 % of a leg's time.
-        if self.lay.n + self.lay.m <= SMALL_DIM {
-            self.fs_in::<S, SMALL_DIM>(z, out)
-        } else {
-            self.fs_in::<S, { 2 * MAX_DIM }>(z, out)
-        }
-    }
-
-    #[inline]
-    fn fs_in<S: Scalar, const K: usize>(&self, z: &[S], out: &mut [S]) {
-        let (n, m) = (self.lay.n, self.lay.m);
-        let xu = self.unscaled::<S, K>(z);
-        self.p.dynamics(&xu[..n], &xu[n..n + m], &mut out[..n]);
+        let n = self.lay.n;
+        self.with_unscaled(z, |x, u| self.p.dynamics(x, u, &mut out[..n]));
         for i in 0..n {
             out[i] *= self.ts / self.sx[i];
         }
     }
 
-    /// (x, u) in physical units from the scaled node values, in one buffer.
     #[inline]
-    fn unscaled<S: Scalar, const K: usize>(&self, z: &[S]) -> [S; K] {
+    pub fn gs<S: Scalar>(&self, z: &[S], out: &mut [S]) {
+        if self.n_path == 0 {
+            return;
+        }
+        self.with_unscaled(z, |x, u| self.p.path(x, u, &mut out[..self.n_path]));
+    }
+
+    /// Calls `f(x, u)` with the node's states and controls in physical units, in a stack
+    /// buffer just large enough: these run once per node and per derivative pair, and
+    /// zeroing 2 × MAX_DIM hyper-duals each time was 5 % of a leg's time.
+    #[inline]
+    fn with_unscaled<S: Scalar>(&self, z: &[S], f: impl FnOnce(&[S], &[S])) {
+        if self.lay.n + self.lay.m <= SMALL_DIM {
+            self.unscaled_in::<S, SMALL_DIM>(z, f)
+        } else {
+            self.unscaled_in::<S, { 2 * MAX_DIM }>(z, f)
+        }
+    }
+
+    #[inline]
+    fn unscaled_in<S: Scalar, const K: usize>(&self, z: &[S], f: impl FnOnce(&[S], &[S])) {
         let (n, m) = (self.lay.n, self.lay.m);
         let mut xu = [S::from(0.0); K];
         for i in 0..n {
@@ -134,27 +141,7 @@ impl<P: OcpProblem> Transcription<'_, P> {
         for i in 0..m {
             xu[n + i] = z[n + i] * self.su[i];
         }
-        xu
-    }
-
-    #[inline]
-    pub fn gs<S: Scalar>(&self, z: &[S], out: &mut [S]) {
-        if self.n_path == 0 {
-            return;
-        }
-        if self.lay.n + self.lay.m <= SMALL_DIM {
-            self.gs_in::<S, SMALL_DIM>(z, out)
-        } else {
-            self.gs_in::<S, { 2 * MAX_DIM }>(z, out)
-        }
-    }
-
-    #[inline]
-    fn gs_in<S: Scalar, const K: usize>(&self, z: &[S], out: &mut [S]) {
-        let (n, m) = (self.lay.n, self.lay.m);
-        let xu = self.unscaled::<S, K>(z);
-        self.p
-            .path(&xu[..n], &xu[n..n + m], &mut out[..self.n_path]);
+        f(&xu[..n], &xu[n..n + m]);
     }
 
     /// f, g and their Jacobians at node values `z` = (x, u) scaled, over the columns `cols`.
