@@ -48,9 +48,10 @@ pub trait OcpProblem: Sync {
     fn n_path(&self) -> usize {
         0
     }
-    /// ẋ = f(x, u), written into `dx`.
+    /// ẋ = f(x, u), written into `dx` (every entry: the output buffers are reused).
     fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]);
-    /// g(x, u) ≥ 0 at every collocation node, written into `g`. Keep it O(1) near the boundary.
+    /// g(x, u) ≥ 0 at every collocation node, written into `g` (every entry, as for
+    /// `dynamics`; the default with `n_path` = 0 writes none). Keep it O(1) near the boundary.
     fn path<S: Scalar>(&self, _x: &[S], _u: &[S], _g: &mut [S]) {}
     /// Whether path constraint `i` needs a QP row at a node with state `x`; a row left out
     /// of the QP is still counted in the line search's violation. Lets far obstacles drop out.

@@ -23,11 +23,12 @@ pub const COARSE_START_S: f64 = 30.0;
 pub const REFINE_ABOVE_M: f64 = 8.0;
 
 /// LG points per interval of a leg's mesh. The prototype's 8 points per ≤ 10-s interval
-/// (docs/prototype-notes.md) and 5 per ≤ 6.25 s put the same 0.8 nodes per second on a
-/// leg; with 5 each interval's block of the KKT system is smaller, and on the article's and
-/// 120 random legs from CI the interior point took 69 instead of 102 s in all, 128/128
-/// converged and flyable, worst end error 4.2 m, mean t_f −0.002 % (docs/benchmarks.md,
-/// decision 0027).
+/// (docs/prototype-notes.md) and 5 per ≤ 6.25 s put the same 0.8 nodes per second on a leg
+/// long enough for more than `LegOptions::min_intervals` intervals (a shorter one gets 4 × 5
+/// nodes, 4 × 8 before); with 5 each interval's block of the KKT system is smaller, and on
+/// the article's and 120 random legs from CI the interior point took 69 instead of 102 s in
+/// all, 128/128 converged and flyable, worst end error 4.2 m, mean t_f −0.002 %
+/// (docs/benchmarks.md, decision 0027).
 pub const POINTS_PER_INTERVAL: usize = 5;
 
 /// Longest interval (s) per LG point: the mesh's node spacing (8 points per 10 s before,
