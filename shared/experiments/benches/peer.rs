@@ -15,7 +15,9 @@
 //! direct multiple shooting (N intervals, RK4, piecewise-constant controls) with FATROP and
 //! IPOPT on generated C code and IPOPT on CasADi's own evaluation. Both sides start from the
 //! same straight-line guess and, as `solve_leg_si` does, from both turn directions when the
-//! course change exceeds 135° (keeping the better; the times add up). The trajectory each
+//! course change exceeds 135° (keeping the better; the times add up). Ours is timed before
+//! and after the CasADi side and its time is the mean of the two, so that a drift of the
+//! machine's speed during the run cancels in the ratio as far as it is linear. The trajectory each
 //! CasADi solver returns is flown by our own check (`flight_check::verify_flight`, its
 //! control history held piecewise constant over the N intervals), so "flyable" means the same
 //! on both sides. `--guess ci`: ours as `uavmp plan` solves a leg (from the CBC path,
@@ -554,7 +556,11 @@ fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs
 
 #[derive(Clone)]
 struct Ours {
+    /// The mean of `before_ms` and `after_ms`: timed on both sides of the CasADi run, so that
+    /// a linear drift of the machine's speed cancels in the ratio.
     ms: f64,
+    before_ms: f64,
+    after_ms: f64,
     t_f: f64,
     /// Converged and flyable (`LegSolution::is_converged`).
     converged: bool,
@@ -596,6 +602,18 @@ fn summarize(name: &str, rs: &[&Record]) {
         .collect();
     let n = conv.len();
     line("ours", conv, n, " converged & flyable".into());
+    let side = |f: fn(&Ours) -> f64| -> Vec<f64> {
+        rs.iter()
+            .filter(|r| r.ours.converged)
+            .map(|r| f(&r.ours))
+            .collect()
+    };
+    println!(
+        "  {:<10} (the mean of two timings: median {} ms before the CasADi side, {} ms after)",
+        "",
+        opt(median(&mut side(|o| o.before_ms)), 0),
+        opt(median(&mut side(|o| o.after_ms)), 0)
+    );
     for (k, label) in names.iter().enumerate() {
         let solved: Vec<&Theirs> = rs
             .iter()
@@ -699,7 +717,7 @@ fn main() {
     let margin = opts.obstacle_margin_m;
     let mut legs = legs_of(&a);
     eprintln!(
-        "peer: {} legs ({}, from {}), ours first, then casadi {CASADI_VERSION} (N = {}, {} RK4 step(s))",
+        "peer: {} legs ({}, from {}), ours, then casadi {CASADI_VERSION} (N = {}, {} RK4 step(s)), then ours again",
         legs.len(),
         a.legs,
         a.guess.to_uppercase(),
@@ -761,6 +779,8 @@ fn main() {
         );
         ours.push(Ours {
             ms,
+            before_ms: ms,
+            after_ms: f64::NAN,
             t_f: s.gpm.t_f,
             converged: s.is_converged(),
             status: status.to_string(),
@@ -774,6 +794,37 @@ fn main() {
 
     let results_file = work.join("results.jsonl");
     let (rows, py_s) = run_python(&py, &legs_file, &results_file, &build, legs.len());
+
+    // Ours again, the same solves, after the CasADi side: this VM's speed drifts by tens of
+    // per cent within minutes (docs/benchmarks.md), and ours ran before theirs.
+    let again_t0 = Instant::now();
+    for (l, o) in legs.iter().zip(&mut ours) {
+        let t0 = Instant::now();
+        let t_f = if a.guess == "ci" {
+            solve_leg_from(
+                GuessKind::Ci,
+                &l.spec.start,
+                &l.spec.end,
+                &l.spec.obstacles,
+                &l.spec.aircraft,
+                None,
+                &opts,
+            )
+            .map(|run| run.solution.gpm.t_f)
+            .unwrap_or_else(|_| from_si(l).gpm.t_f)
+        } else {
+            from_si(l).gpm.t_f
+        };
+        o.after_ms = t0.elapsed().as_secs_f64() * 1e3;
+        o.ms = 0.5 * (o.before_ms + o.after_ms);
+        if (t_f - o.t_f).abs() > 1e-9 * o.t_f.abs().max(1.0) {
+            eprintln!(
+                "peer: ours {} gave t_f {t_f} the second time, {} the first",
+                l.name, o.t_f
+            );
+        }
+    }
+    let ours_s = ours_s + again_t0.elapsed().as_secs_f64();
 
     // One-off costs of the CasADi side: building each solver (code generation + cc).
     println!(
@@ -832,7 +883,7 @@ fn main() {
         "IPOPT"
     );
     let mut csv = String::from(
-        "leg,class,starts,ours_ms,ours_qps,ours_t_f,ours_status,ours_converged_flyable",
+        "leg,class,starts,ours_ms,ours_ms_before,ours_ms_after,ours_qps,ours_t_f,ours_status,ours_converged_flyable",
     );
     for s in SOLVERS {
         for c in [
@@ -901,11 +952,13 @@ fn main() {
             }
         }
         csv += &format!(
-            "{},{},{},{:.1},{},{:.6},{},{}",
+            "{},{},{},{:.1},{:.1},{:.1},{},{:.6},{},{}",
             l.name,
             l.class,
             l.starts.len(),
             o.ms,
+            o.before_ms,
+            o.after_ms,
             o.qps,
             o.t_f,
             o.status,
