@@ -736,41 +736,44 @@ fn main() {
             &opts,
         )
     };
+    // Ours on a leg, and with `--guess ci` the guess it started from (CasADi starts there).
+    let solve_ours = |l: &Leg| {
+        if a.guess != "ci" {
+            return (from_si(l), None);
+        }
+        // As `uavmp plan` solves a leg.
+        match solve_leg_from(
+            GuessKind::Ci,
+            &l.spec.start,
+            &l.spec.end,
+            &l.spec.obstacles,
+            &l.spec.aircraft,
+            None,
+            &opts,
+        ) {
+            Ok(run) => {
+                let guess = uavmp_gpm::InitialGuess {
+                    t_s: run.guess.t_s.clone(),
+                    states: run.guess.states.clone(),
+                    controls: None,
+                };
+                (run.solution, Some(guess))
+            }
+            Err(e) => {
+                eprintln!(
+                    "peer: {} has no CBC path ({}); from SI instead",
+                    l.name, e.reason
+                );
+                (from_si(l), None)
+            }
+        }
+    };
     for l in &mut legs {
         let t0 = Instant::now();
-        let s = if a.guess == "ci" {
-            // As `uavmp plan` solves a leg; CasADi starts from the guess ours started from.
-            match solve_leg_from(
-                GuessKind::Ci,
-                &l.spec.start,
-                &l.spec.end,
-                &l.spec.obstacles,
-                &l.spec.aircraft,
-                None,
-                &opts,
-            ) {
-                Ok(run) => {
-                    l.starts = vec![start_of(
-                        &l.spec,
-                        uavmp_gpm::InitialGuess {
-                            t_s: run.guess.t_s.clone(),
-                            states: run.guess.states.clone(),
-                            controls: None,
-                        },
-                    )];
-                    run.solution
-                }
-                Err(e) => {
-                    eprintln!(
-                        "peer: {} has no CBC path ({}); from SI instead",
-                        l.name, e.reason
-                    );
-                    from_si(l)
-                }
-            }
-        } else {
-            from_si(l)
-        };
+        let (s, guess) = solve_ours(l);
+        if let Some(g) = guess {
+            l.starts = vec![start_of(&l.spec, g)];
+        }
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         let (status, reason) = s.status();
         eprintln!(
@@ -800,21 +803,7 @@ fn main() {
     let again_t0 = Instant::now();
     for (l, o) in legs.iter().zip(&mut ours) {
         let t0 = Instant::now();
-        let t_f = if a.guess == "ci" {
-            solve_leg_from(
-                GuessKind::Ci,
-                &l.spec.start,
-                &l.spec.end,
-                &l.spec.obstacles,
-                &l.spec.aircraft,
-                None,
-                &opts,
-            )
-            .map(|run| run.solution.gpm.t_f)
-            .unwrap_or_else(|_| from_si(l).gpm.t_f)
-        } else {
-            from_si(l).gpm.t_f
-        };
+        let t_f = solve_ours(l).0.gpm.t_f;
         o.after_ms = t0.elapsed().as_secs_f64() * 1e3;
         o.ms = 0.5 * (o.before_ms + o.after_ms);
         if (t_f - o.t_f).abs() > 1e-9 * o.t_f.abs().max(1.0) {
