@@ -556,9 +556,7 @@ fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs
 
 #[derive(Clone)]
 struct Ours {
-    /// The mean of `before_ms` and `after_ms`: timed on both sides of the CasADi run, so that
-    /// a linear drift of the machine's speed cancels in the ratio.
-    ms: f64,
+    /// Timed on both sides of the CasADi run (`ms`).
     before_ms: f64,
     after_ms: f64,
     t_f: f64,
@@ -567,6 +565,14 @@ struct Ours {
     status: String,
     reason: Option<String>,
     qps: usize,
+}
+
+impl Ours {
+    /// The mean of the two timings, so that a linear drift of the machine's speed cancels in
+    /// the ratio.
+    fn ms(&self) -> f64 {
+        0.5 * (self.before_ms + self.after_ms)
+    }
 }
 
 struct Record {
@@ -598,7 +604,7 @@ fn summarize(name: &str, rs: &[&Record]) {
     let conv: Vec<f64> = rs
         .iter()
         .filter(|r| r.ours.converged)
-        .map(|r| r.ours.ms)
+        .map(|r| r.ours.ms())
         .collect();
     let n = conv.len();
     line("ours", conv, n, " converged & flyable".into());
@@ -781,7 +787,6 @@ fn main() {
             l.name, ms, s.gpm.t_f
         );
         ours.push(Ours {
-            ms,
             before_ms: ms,
             after_ms: f64::NAN,
             t_f: s.gpm.t_f,
@@ -805,7 +810,6 @@ fn main() {
         let t0 = Instant::now();
         let t_f = solve_ours(l).0.gpm.t_f;
         o.after_ms = t0.elapsed().as_secs_f64() * 1e3;
-        o.ms = 0.5 * (o.before_ms + o.after_ms);
         if (t_f - o.t_f).abs() > 1e-9 * o.t_f.abs().max(1.0) {
             eprintln!(
                 "peer: ours {} gave t_f {t_f} the second time, {} the first",
@@ -899,7 +903,9 @@ fn main() {
             .map(|s| theirs(l, rows[i].as_ref(), s, margin))
             .collect();
         let f = &th[0];
-        let ratio = f.ms.filter(|_| f.success && o.converged).map(|m| o.ms / m);
+        let ratio =
+            f.ms.filter(|_| f.success && o.converged)
+                .map(|m| o.ms() / m);
         let diff = f
             .t_f
             .filter(|_| f.success && o.converged)
@@ -912,7 +918,7 @@ fn main() {
         println!(
             "{:<16} {:>8.0} {:>9} {:>9} {:>9} {:>6} {:>9.3} {:>9} {:>8}  {:<17} {:<17} {:<17} {:<17}",
             l.name,
-            o.ms,
+            o.ms(),
             opt(th[0].ms, 0),
             opt(th[1].ms, 0),
             opt(th[2].ms, 0),
@@ -945,7 +951,7 @@ fn main() {
             l.name,
             l.class,
             l.starts.len(),
-            o.ms,
+            o.ms(),
             o.before_ms,
             o.after_ms,
             o.qps,

@@ -85,8 +85,7 @@ fn main() {
         opts.sqp.active_set_qps = false;
     }
     if let Some(n) = a.n {
-        opts.points_per_interval = n;
-        opts.max_interval_s = uavmp_gpm::SECONDS_PER_POINT * n as f64;
+        opts = opts.with_points(n);
     }
     if let Some(h) = a.max_interval {
         opts.max_interval_s = h;

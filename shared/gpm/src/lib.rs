@@ -26,6 +26,5 @@ pub use verify::{IntegrationSettings, integrate};
 pub mod aircraft_leg;
 pub use aircraft_leg::{
     AircraftLeg, InitialGuess, LegOptions, LegSolution, LegSpec, LegSummary, LegVerification,
-    POINTS_PER_INTERVAL, SECONDS_PER_POINT, article_legs, hand_made_hard_legs, solve_leg,
-    solve_leg_si, straight_line_guess, verify_leg,
+    article_legs, hand_made_hard_legs, solve_leg, solve_leg_si, straight_line_guess, verify_leg,
 };

@@ -83,8 +83,7 @@ fn main() {
         opts.duration_margin = m;
     }
     if let Some(n) = a.n {
-        opts.points_per_interval = n;
-        opts.max_interval_s = uavmp_gpm::SECONDS_PER_POINT * n as f64;
+        opts = opts.with_points(n);
     }
     if a.no_refine {
         opts.refine_above_m = None;

@@ -365,7 +365,7 @@ impl LegRun {
 /// Runs a LEG request: the leg of `uavmp leg`.
 pub fn run_leg_request(req: &LegRequest) -> Result<LegOutput, uavmp_paths::NoPath> {
     let ac = req.aircraft.apply(&Aircraft::default());
-    let opts = LegOptions::with_points(req.nodes);
+    let opts = LegOptions::default().with_points(req.nodes);
     let run = solve_leg_from(
         req.guess_kind(),
         &req.from.to_rad(),

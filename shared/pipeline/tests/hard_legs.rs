@@ -79,12 +79,11 @@ fn seeded_hard_legs_that_failed_converge_to_the_peer_optimum() {
         // SHORT:9, DOME:8 and CLIMB:1 need the re-planned guess, the loop does not. CLIMB:1 is
         // on the edge: from stage 1's turns it converged with 8 LG points per interval since
         // the adaptive barrier (decision 0023), with 5 (decision 0027) it needs the wider turns.
-        let replanned = out.guess_turn_radius_m.is_some();
-        match kind {
-            HardKind::Short | HardKind::NearDome | HardKind::Climb => {
-                assert!(replanned, "{name}")
-            }
-            _ => assert!(!replanned, "{name}: {:?}", out.guess_turn_radius_m),
-        }
+        assert_eq!(
+            out.guess_turn_radius_m.is_some(),
+            matches!(kind, HardKind::Short | HardKind::NearDome | HardKind::Climb),
+            "{name}: {:?}",
+            out.guess_turn_radius_m
+        );
     }
 }

@@ -90,13 +90,13 @@ impl Default for LegOptions {
 }
 
 impl LegOptions {
-    /// The defaults with `n` LG points per interval at the same node spacing (intervals of
+    /// These options with `n` LG points per interval at the same node spacing (intervals of
     /// at most `SECONDS_PER_POINT` × n).
-    pub fn with_points(n: usize) -> LegOptions {
+    pub fn with_points(self, n: usize) -> LegOptions {
         LegOptions {
             points_per_interval: n,
             max_interval_s: SECONDS_PER_POINT * n as f64,
-            ..LegOptions::default()
+            ..self
         }
     }
 
