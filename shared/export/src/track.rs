@@ -149,10 +149,10 @@ pub fn plan_of(
             grid.push(t_f);
             grid.dedup();
             let flown = fly(
-                |x, u| {
+                |x, u, dx| {
                     let s: [f64; 8] = x.try_into().expect("8 states");
                     let c: [f64; 3] = u.try_into().expect("3 controls");
-                    aircraft.state_derivative(&s, &c).to_vec()
+                    dx.copy_from_slice(&aircraft.state_derivative(&s, &c));
                 },
                 &history,
                 &x0,

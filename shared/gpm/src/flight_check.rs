@@ -112,9 +112,9 @@ pub fn verify_flight(
     let ac = &leg.aircraft;
     let ub = leg.control_bounds();
     let xb = leg.state_bounds();
-    let rhs = |x: &[f64], u: &[f64]| -> Vec<f64> {
+    let rhs = |x: &[f64], u: &[f64], dx: &mut [f64]| {
         let xa: [f64; 8] = x.try_into().expect("8 states");
-        ac.state_derivative(&xa, &[u[0], u[1], u[2]]).to_vec()
+        dx.copy_from_slice(&ac.state_derivative(&xa, &[u[0], u[1], u[2]]));
     };
     let (grid, per) = check_grid(history.duration_s());
     let dense = fly(rhs, &history, x0, &grid, s);
@@ -222,35 +222,40 @@ pub fn verify_flight(
 
 /// Classic fourth-order Runge–Kutta from (t0, x0) to t1 over the history, steps ≤ 0.01 s
 /// that end on the history's breakpoints (the controls are constant within each step).
-fn rk4_over<F: Fn(&[f64], &[f64]) -> Vec<f64>>(
+fn rk4_over<F: Fn(&[f64], &[f64], &mut [f64])>(
     rhs: &F,
     h: &ControlHistory,
     x0: &[f64],
     t0: f64,
     t1: f64,
 ) -> Vec<f64> {
-    let mut stops: Vec<f64> = h
-        .t_s
-        .iter()
-        .cloned()
-        .filter(|t| *t > t0 && *t < t1)
-        .collect();
-    stops.push(t1);
+    // The breakpoints inside (t0, t1), then t1.
+    let first = h.t_s.partition_point(|t| *t <= t0);
+    let inside = h.t_s[first..].iter().take_while(|t| **t < t1);
+    let stops = inside.cloned().chain(std::iter::once(t1));
+    let n = x0.len();
     let mut x = x0.to_vec();
+    let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut xs = vec![0.0; n];
     let mut t = t0;
     for stop in stops {
-        let n = ((stop - t) / 0.01).ceil().max(1.0) as usize;
-        let dt = (stop - t) / n as f64;
-        let u = h.at(0.5 * (t + stop)).to_vec();
-        for _ in 0..n {
-            let add = |x: &[f64], k: &[f64], c: f64| -> Vec<f64> {
-                x.iter().zip(k).map(|(a, b)| a + c * b).collect()
-            };
-            let k1 = rhs(&x, &u);
-            let k2 = rhs(&add(&x, &k1, 0.5 * dt), &u);
-            let k3 = rhs(&add(&x, &k2, 0.5 * dt), &u);
-            let k4 = rhs(&add(&x, &k3, dt), &u);
-            for i in 0..x.len() {
+        let steps = ((stop - t) / 0.01).ceil().max(1.0) as usize;
+        let dt = (stop - t) / steps as f64;
+        let u = h.at(0.5 * (t + stop));
+        let along = |xs: &mut [f64], x: &[f64], k: &[f64], c: f64| {
+            for ((s, a), b) in xs.iter_mut().zip(x).zip(k) {
+                *s = a + c * b;
+            }
+        };
+        for _ in 0..steps {
+            rhs(&x, u, &mut k1);
+            along(&mut xs, &x, &k1, 0.5 * dt);
+            rhs(&xs, u, &mut k2);
+            along(&mut xs, &x, &k2, 0.5 * dt);
+            rhs(&xs, u, &mut k3);
+            along(&mut xs, &x, &k3, dt);
+            rhs(&xs, u, &mut k4);
+            for i in 0..n {
                 x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
         }

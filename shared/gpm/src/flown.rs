@@ -142,10 +142,11 @@ pub fn uniform_grid(t_f: f64, dt_max: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Integrates ẋ = rhs(x, u(t)) from `x0` over the history, recording the state at every
-/// time of `grid` (increasing, from 0 to t_f). The integrator restarts at every breakpoint of
-/// the history, where the controls jump, so each step sees constant controls.
-pub fn fly<F: FnMut(&[f64], &[f64]) -> Vec<f64>>(
+/// Integrates ẋ = rhs(x, u(t)) from `x0` over the history (`rhs(x, u, ẋ)` writes ẋ),
+/// recording the state at every time of `grid` (increasing, from 0 to t_f). The integrator
+/// restarts at every breakpoint of the history, where the controls jump, so each step sees
+/// constant controls.
+pub fn fly<F: FnMut(&[f64], &[f64], &mut [f64])>(
     mut rhs: F,
     history: &ControlHistory,
     x0: &[f64],
@@ -162,11 +163,6 @@ pub fn fly<F: FnMut(&[f64], &[f64]) -> Vec<f64>>(
     };
     let mut x = x0.to_vec();
     let mut g = 0;
-    let mut scratch = Trajectory {
-        t: vec![],
-        x: vec![],
-        u: vec![],
-    };
     let record = |t: f64, x: &[f64], g: &mut usize, out: &mut Trajectory| {
         while *g < grid.len() && (grid[*g] - t).abs() <= 1e-12 * t.abs().max(1.0) {
             out.t.push(grid[*g]);
@@ -179,11 +175,8 @@ pub fn fly<F: FnMut(&[f64], &[f64]) -> Vec<f64>>(
     for w in stops.windows(2) {
         let (a, b) = (w[0], w[1]);
         if b > a {
-            let u = history.at(0.5 * (a + b)).to_vec();
-            x = dopri5(|_, xs| rhs(xs, &u), a, b, &x, s, &mut scratch);
-            scratch.t.clear();
-            scratch.x.clear();
-            scratch.u.clear();
+            let u = history.at(0.5 * (a + b));
+            x = dopri5(|_, xs, dx| rhs(xs, u, dx), a, b, &x, s, None);
         }
         record(b, &x, &mut g, &mut out);
     }
@@ -216,7 +209,10 @@ mod tests {
         // ẋ = u, ẏ = x: x is piecewise linear and y piecewise quadratic in closed form.
         let h = history();
         let grid = uniform_grid(3.0, 0.25);
-        let rhs = |x: &[f64], u: &[f64]| vec![u[0], x[0]];
+        let rhs = |x: &[f64], u: &[f64], dx: &mut [f64]| {
+            dx[0] = u[0];
+            dx[1] = x[0];
+        };
         let tr = fly(rhs, &h, &[0.0, 0.0], &grid, &IntegrationSettings::default());
         assert_eq!(tr.t, grid);
         for (t, x) in tr.t.iter().zip(&tr.x) {

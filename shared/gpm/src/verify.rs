@@ -75,14 +75,15 @@ const B4: [f64; 7] = [
     1.0 / 40.0,
 ];
 
-/// Integrates ẋ = rhs(t, x) from t0 to t1, recording every accepted step (ends included).
-pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
+/// Integrates ẋ = rhs(t, x) from t0 to t1 (`rhs(t, x, ẋ)` writes ẋ), recording every
+/// accepted step (ends included) in `out` when one is given.
+pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
     mut rhs: F,
     t0: f64,
     t1: f64,
     x0: &[f64],
     s: &IntegrationSettings,
-    out: &mut Trajectory,
+    mut out: Option<&mut Trajectory>,
 ) -> Vec<f64> {
     let n = x0.len();
     let mut t = t0;
@@ -90,8 +91,11 @@ pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
     let mut h = (t1 - t0)
         .min(s.max_step)
         .min(0.01 * (t1 - t0).abs().max(1e-3));
-    let mut k = vec![vec![0.0; n]; 7];
-    k[0] = rhs(t, &x);
+    // The seven stages' derivatives, stage j at k[j n .. (j + 1) n].
+    let mut k = vec![0.0; 7 * n];
+    let mut xs = vec![0.0; n];
+    let mut xn = vec![0.0; n];
+    rhs(t, &x, &mut k[..n]);
     let mut steps = 0usize;
     while t < t1 && steps < 1_000_000 {
         steps += 1;
@@ -99,27 +103,36 @@ pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
             h = t1 - t;
         }
         for st in 1..7 {
-            let xs: Vec<f64> = (0..n)
-                .map(|i| x[i] + h * (0..st).map(|j| A[st][j] * k[j][i]).sum::<f64>())
-                .collect();
-            k[st] = rhs(t + C[st] * h, &xs);
+            for i in 0..n {
+                let mut acc = 0.0;
+                for j in 0..st {
+                    acc += A[st][j] * k[j * n + i];
+                }
+                xs[i] = x[i] + h * acc;
+            }
+            let (_, stage) = k.split_at_mut(st * n);
+            rhs(t + C[st] * h, &xs, &mut stage[..n]);
         }
-        let xn: Vec<f64> = (0..n)
-            .map(|i| x[i] + h * (0..7).map(|j| B5[j] * k[j][i]).sum::<f64>())
-            .collect();
         let mut err: f64 = 0.0;
         for i in 0..n {
-            let e = h * (0..7).map(|j| (B5[j] - B4[j]) * k[j][i]).sum::<f64>();
+            let (mut acc5, mut acc_e) = (0.0, 0.0);
+            for j in 0..7 {
+                acc5 += B5[j] * k[j * n + i];
+                acc_e += (B5[j] - B4[j]) * k[j * n + i];
+            }
+            xn[i] = x[i] + h * acc5;
             let sc = s.atol + s.rtol * x[i].abs().max(xn[i].abs());
-            err = err.max((e / sc).abs());
+            err = err.max((h * acc_e / sc).abs());
         }
         if err <= 1.0 || h < 1e-12 {
             t += h;
-            x = xn;
-            k[0] = k[6].clone();
-            out.t.push(t);
-            out.x.push(x.clone());
-            out.u.push(vec![]);
+            std::mem::swap(&mut x, &mut xn);
+            k.copy_within(6 * n..7 * n, 0);
+            if let Some(out) = out.as_deref_mut() {
+                out.t.push(t);
+                out.x.push(x.clone());
+                out.u.push(vec![]);
+            }
         }
         let fac = if err == 0.0 {
             5.0
@@ -135,7 +148,6 @@ pub fn dopri5<F: FnMut(f64, &[f64]) -> Vec<f64>>(
 /// through the LG-node controls of each interval), restarting at interval boundaries where the control polynomial changes.
 /// Returns the recorded trajectory, controls filled in at each recorded time.
 pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSettings) -> Trajectory {
-    let n = p.n_states();
     let mut x = sol.intervals[0].x[0].clone();
     let mut out = Trajectory {
         t: vec![0.0],
@@ -145,17 +157,15 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
     for iv in &sol.intervals {
         let ctrl = |t: f64| -> Vec<f64> { iv.control_at(t) };
         x = dopri5(
-            |t, xs| {
-                let u = ctrl(t);
-                let mut dx = vec![0.0; n];
-                p.dynamics(xs, &u, &mut dx);
-                dx
+            |t, xs, dx| {
+                dx.fill(0.0);
+                p.dynamics(xs, &ctrl(t), dx)
             },
             iv.t0,
             iv.t1,
             &x,
             s,
-            &mut out,
+            Some(&mut out),
         );
     }
     let last_iv = sol.intervals.len() - 1;
@@ -178,15 +188,18 @@ mod tests {
             x: vec![],
             u: vec![],
         };
-        let x = dopri5(|_, x| vec![x[0]], 0.0, 1.0, &[1.0], &s, &mut tr);
+        let x = dopri5(|_, x, dx| dx[0] = x[0], 0.0, 1.0, &[1.0], &s, Some(&mut tr));
         assert!((x[0] - std::f64::consts::E).abs() < 1e-8);
         let x = dopri5(
-            |_, x| vec![x[1], -x[0]],
+            |_, x, dx| {
+                dx[0] = x[1];
+                dx[1] = -x[0];
+            },
             0.0,
             10.0,
             &[1.0, 0.0],
             &s,
-            &mut tr,
+            Some(&mut tr),
         );
         assert!((x[0] - 10f64.cos()).abs() < 1e-8 && (x[1] + 10f64.sin()).abs() < 1e-8);
     }

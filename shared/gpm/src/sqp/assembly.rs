@@ -4,7 +4,7 @@
 
 use super::qp::{Qp, Triplets};
 use super::{Guess, Iterate, SqpSettings, interp};
-use crate::problem::{Bound, OcpProblem};
+use crate::problem::OcpProblem;
 use crate::transcription::{NodeLin, Transcription};
 
 impl<'a, P: OcpProblem> Transcription<'a, P> {
@@ -181,8 +181,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let nvar = lay.nvar;
         let q0 = lay.n_defect_rows();
         let n_eq_nl = q0 + lay.n_quad_rows();
-        let mut a = Triplets::default();
-        let mut b = Vec::new();
+        let (nnz, nrows) = self.rows_size.get();
+        let mut a = Triplets::with_capacity(nnz);
+        let mut b = Vec::with_capacity(nrows);
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
             let iv = &lay.ivs[j];
             let half = 0.5 * lay.frac[j];
@@ -226,12 +227,14 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         }
         let m_eq = row;
         // Path rows for the nodes where the problem says they matter.
-        let mut path_rows = Vec::new();
+        let mut path_rows = Vec::with_capacity(lay.nodes.len() * np);
+        let mut xphys = vec![0.0; n];
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
             let lin = &lins[node];
             let base = lay.x(j, k);
-            let xk = &z[base..base + n];
-            let xphys: Vec<f64> = xk.iter().zip(&self.sx).map(|(a, b)| a * b).collect();
+            for ((p, a), b) in xphys.iter_mut().zip(&z[base..base + n]).zip(&self.sx) {
+                *p = a * b;
+            }
             for i in 0..np {
                 let gi = node * np + i;
                 if !all_paths && !self.p.path_relevant(i, &xphys) && res.path[gi] > 0.0 {
@@ -248,6 +251,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         // Bounds of the polynomials between the nodes, rows only where the value is near a
         // bound (linear rows: each QP step meets them exactly).
         let mut between_ids = Vec::new();
+        let mut terms: Vec<(usize, f64)> = Vec::new();
         if between_margin >= 0.0 {
             for (j, pts) in self.between.iter().enumerate() {
                 for (pi, pt) in pts.iter().enumerate() {
@@ -256,18 +260,15 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
                         if var < n && pt.tau == -1.0 {
                             continue;
                         }
-                        let (bd, terms): (Bound, Vec<(usize, f64)>) = if var < n {
+                        terms.clear();
+                        let bd = if var < n {
                             let t = pt.state.iter().enumerate();
-                            (
-                                self.bounds[lay.x(j, 1) + var],
-                                t.map(|(l, w)| (lay.x(j, l) + var, *w)).collect(),
-                            )
+                            terms.extend(t.map(|(l, w)| (lay.x(j, l) + var, *w)));
+                            self.bounds[lay.x(j, 1) + var]
                         } else {
                             let (i, t) = (var - n, pt.control.iter().enumerate());
-                            (
-                                self.bounds[lay.u(j, 1) + i],
-                                t.map(|(k, w)| (lay.u(j, k + 1) + i, *w)).collect(),
-                            )
+                            terms.extend(t.map(|(k, w)| (lay.u(j, k + 1) + i, *w)));
+                            self.bounds[lay.u(j, 1) + i]
                         };
                         let range = bd.hi - bd.lo;
                         if !range.is_finite() {
@@ -314,6 +315,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             }
         }
         debug_assert_eq!(row, b.len());
+        self.rows_size.set((a.v.len(), b.len()));
         ConstraintRows {
             a,
             b,

@@ -17,6 +17,14 @@ pub(crate) struct Triplets {
 }
 
 impl Triplets {
+    pub(crate) fn with_capacity(n: usize) -> Triplets {
+        Triplets {
+            r: Vec::with_capacity(n),
+            c: Vec::with_capacity(n),
+            v: Vec::with_capacity(n),
+        }
+    }
+
     #[inline]
     pub(crate) fn push(&mut self, r: usize, c: usize, v: f64) {
         self.r.push(r);

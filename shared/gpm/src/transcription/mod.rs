@@ -82,6 +82,8 @@ pub struct Transcription<'a, P: OcpProblem> {
     pub between: Vec<Vec<BetweenPoint>>,
     /// Which states, then controls, are bounded there (`OcpProblem::bounded_between_nodes`).
     pub between_vars: Vec<bool>,
+    /// Entries and rows of the last `constraint_rows`, to reserve the next one's at once.
+    pub(crate) rows_size: std::cell::Cell<(usize, usize)>,
 }
 
 impl<'a, P: OcpProblem> Transcription<'a, P> {
@@ -150,6 +152,7 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
             block_vars: Vec::new(),
             between: Vec::new(),
             between_vars: p.bounded_between_nodes(),
+            rows_size: Default::default(),
         };
         tr.set_between_points(BETWEEN_PER_GAP);
         tr.probe_structure();
