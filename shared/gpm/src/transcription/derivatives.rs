@@ -4,7 +4,11 @@
 
 use super::{MAX_DIM, MAX_PATH, NodeLin, SMALL_DIM, Transcription};
 use crate::problem::{Bound, OcpProblem, Scalar};
-use num_dual::{Dual64, HyperDual64};
+use num_dual::{Dual64, DualSVec64, HyperDual64};
+
+/// Width of the vector dual numbers that give a node's Jacobian in one evaluation.
+const JACOBIAN_DUALS: usize = 12;
+type JDual = DualSVec64<JACOBIAN_DUALS>;
 
 impl<P: OcpProblem> Transcription<'_, P> {
     /// Finds the structural zeros of the Jacobian and Hessian by evaluating them at a few
@@ -144,7 +148,10 @@ impl<P: OcpProblem> Transcription<'_, P> {
         f(&xu[..n], &xu[n..n + m]);
     }
 
-    /// f, g and their Jacobians at node values `z` = (x, u) scaled, over the columns `cols`.
+    /// f, g and their Jacobians at node values `z` = (x, u) scaled, over the columns `cols`:
+    /// by one evaluation over vector dual numbers when there are at most [`JACOBIAN_DUALS`]
+    /// columns (the sines and cosines once per node instead of once per column: −1.8 % of
+    /// the instructions on the article's legs 0 and 3), else one dual evaluation per column.
     pub fn node_lin_cols(&self, z: &[f64], cols: &[usize]) -> NodeLin {
         let (n, m, np) = (self.lay.n, self.lay.m, self.n_path);
         let nz = n + m;
@@ -154,6 +161,25 @@ impl<P: OcpProblem> Transcription<'_, P> {
         self.gs(z, &mut g);
         let mut jf = vec![0.0; n * nz];
         let mut jg = vec![0.0; np * nz];
+        if cols.len() <= JACOBIAN_DUALS {
+            let mut zv: Vec<JDual> = z.iter().map(|&v| JDual::from_re(v)).collect();
+            for (k, &c) in cols.iter().enumerate() {
+                zv[c] = zv[c].derivative(k);
+            }
+            let mut fv = vec![JDual::from_re(0.0); n];
+            let mut gv = vec![JDual::from_re(0.0); np];
+            self.fs(&zv, &mut fv);
+            self.gs(&zv, &mut gv);
+            for (k, &c) in cols.iter().enumerate() {
+                for r in 0..n {
+                    jf[r * nz + c] = fv[r].eps.0.as_ref().map_or(0.0, |e| e[k]);
+                }
+                for r in 0..np {
+                    jg[r * nz + c] = gv[r].eps.0.as_ref().map_or(0.0, |e| e[k]);
+                }
+            }
+            return NodeLin { f, jf, g, jg };
+        }
         let mut zd = [Dual64::from(0.0); MAX_DIM];
         for (i, v) in z.iter().enumerate() {
             zd[i] = Dual64::from(*v);
