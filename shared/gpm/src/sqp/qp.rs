@@ -44,8 +44,25 @@ pub(crate) struct Pattern {
 
 impl Pattern {
     pub(crate) fn new(t: &Triplets, ncols: usize) -> Pattern {
-        let mut idx: Vec<usize> = (0..t.r.len()).collect();
-        idx.sort_unstable_by_key(|&i| (t.c[i], t.r[i]));
+        // Triplet indices in (column, row) order: a counting sort by row, then a stable one
+        // by column (linear; a comparison sort of the KKT's triplets was 1.9 % of a leg).
+        let by = |keys: &[usize], order: &[usize]| -> Vec<usize> {
+            let mut start = vec![0usize; keys.iter().max().map_or(0, |k| k + 1) + 1];
+            for &i in order {
+                start[keys[i] + 1] += 1;
+            }
+            for k in 1..start.len() {
+                start[k] += start[k - 1];
+            }
+            let mut out = vec![0usize; order.len()];
+            for &i in order {
+                out[start[keys[i]]] = i;
+                start[keys[i]] += 1;
+            }
+            out
+        };
+        let all: Vec<usize> = (0..t.r.len()).collect();
+        let idx = by(&t.c, &by(&t.r, &all));
         let mut colptr = vec![0usize; ncols + 1];
         let mut rowval = Vec::with_capacity(idx.len());
         let mut slot = vec![0usize; idx.len()];
