@@ -163,6 +163,9 @@ pub fn fly<F: FnMut(&[f64], &[f64], &mut [f64])>(
     };
     let mut x = x0.to_vec();
     let mut g = 0;
+    // Carried from piece to piece: the controls jump, but the states' derivatives only by
+    // what the controls add, so a piece need not start with a small step.
+    let mut step = 0.0;
     let record = |t: f64, x: &[f64], g: &mut usize, out: &mut Trajectory| {
         while *g < grid.len() && (grid[*g] - t).abs() <= 1e-12 * t.abs().max(1.0) {
             out.t.push(grid[*g]);
@@ -176,7 +179,7 @@ pub fn fly<F: FnMut(&[f64], &[f64], &mut [f64])>(
         let (a, b) = (w[0], w[1]);
         if b > a {
             let u = history.at(0.5 * (a + b));
-            x = dopri5(|_, xs, dx| rhs(xs, u, dx), a, b, &x, s, None);
+            x = dopri5(|_, xs, dx| rhs(xs, u, dx), a, b, &x, s, None, &mut step);
         }
         record(b, &x, &mut g, &mut out);
     }

@@ -76,7 +76,9 @@ const B4: [f64; 7] = [
 ];
 
 /// Integrates ẋ = rhs(t, x) from t0 to t1 (`rhs(t, x, ẋ)` writes ẋ), recording every
-/// accepted step (ends included) in `out` when one is given.
+/// accepted step (ends included) in `out` when one is given. `step`: the first step to try
+/// (0: 1 % of the span); on return, the step the error estimate suggests next, so that a
+/// run of short spans (the pieces of a control history) need not start small each time.
 pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
     mut rhs: F,
     t0: f64,
@@ -84,13 +86,18 @@ pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
     x0: &[f64],
     s: &IntegrationSettings,
     mut out: Option<&mut Trajectory>,
+    step: &mut f64,
 ) -> Vec<f64> {
     let n = x0.len();
     let mut t = t0;
     let mut x = x0.to_vec();
-    let mut h = (t1 - t0)
-        .min(s.max_step)
-        .min(0.01 * (t1 - t0).abs().max(1e-3));
+    let mut h = if *step > 0.0 {
+        step.min(s.max_step)
+    } else {
+        (t1 - t0)
+            .min(s.max_step)
+            .min(0.01 * (t1 - t0).abs().max(1e-3))
+    };
     // The seven stages' derivatives, stage j at k[j n .. (j + 1) n].
     let mut k = vec![0.0; 7 * n];
     let mut xs = vec![0.0; n];
@@ -99,19 +106,18 @@ pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
     let mut steps = 0usize;
     while t < t1 && steps < 1_000_000 {
         steps += 1;
-        if t + h > t1 {
-            h = t1 - t;
-        }
+        // The last step ends on t1; the step proposed for after it stays as it was.
+        let ht = h.min(t1 - t);
         for st in 1..7 {
             for i in 0..n {
                 let mut acc = 0.0;
                 for j in 0..st {
                     acc += A[st][j] * k[j * n + i];
                 }
-                xs[i] = x[i] + h * acc;
+                xs[i] = x[i] + ht * acc;
             }
             let (_, stage) = k.split_at_mut(st * n);
-            rhs(t + C[st] * h, &xs, &mut stage[..n]);
+            rhs(t + C[st] * ht, &xs, &mut stage[..n]);
         }
         let mut err: f64 = 0.0;
         for i in 0..n {
@@ -120,12 +126,13 @@ pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
                 acc5 += B5[j] * k[j * n + i];
                 acc_e += (B5[j] - B4[j]) * k[j * n + i];
             }
-            xn[i] = x[i] + h * acc5;
+            xn[i] = x[i] + ht * acc5;
             let sc = s.atol + s.rtol * x[i].abs().max(xn[i].abs());
-            err = err.max((h * acc_e / sc).abs());
+            err = err.max((ht * acc_e / sc).abs());
         }
-        if err <= 1.0 || h < 1e-12 {
-            t += h;
+        let accepted = err <= 1.0 || ht < 1e-12;
+        if accepted {
+            t += ht;
             std::mem::swap(&mut x, &mut xn);
             k.copy_within(6 * n..7 * n, 0);
             if let Some(out) = out.as_deref_mut() {
@@ -139,8 +146,14 @@ pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
         } else {
             (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
         };
-        h = (h * fac).min(s.max_step);
+        h = if accepted && ht < h {
+            h.max(ht * fac)
+        } else {
+            ht * fac
+        }
+        .min(s.max_step);
     }
+    *step = h;
     x
 }
 
@@ -154,6 +167,7 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
         x: vec![x.clone()],
         u: vec![vec![]],
     };
+    let mut step = 0.0;
     for iv in &sol.intervals {
         let ctrl = |t: f64| -> Vec<f64> { iv.control_at(t) };
         x = dopri5(
@@ -166,6 +180,7 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
             &x,
             s,
             Some(&mut out),
+            &mut step,
         );
     }
     let last_iv = sol.intervals.len() - 1;
@@ -188,7 +203,15 @@ mod tests {
             x: vec![],
             u: vec![],
         };
-        let x = dopri5(|_, x, dx| dx[0] = x[0], 0.0, 1.0, &[1.0], &s, Some(&mut tr));
+        let x = dopri5(
+            |_, x, dx| dx[0] = x[0],
+            0.0,
+            1.0,
+            &[1.0],
+            &s,
+            Some(&mut tr),
+            &mut 0.0,
+        );
         assert!((x[0] - std::f64::consts::E).abs() < 1e-8);
         let x = dopri5(
             |_, x, dx| {
@@ -200,6 +223,7 @@ mod tests {
             &[1.0, 0.0],
             &s,
             Some(&mut tr),
+            &mut 0.0,
         );
         assert!((x[0] - 10f64.cos()).abs() < 1e-8 && (x[1] + 10f64.sin()).abs() < 1e-8);
     }
