@@ -130,9 +130,9 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         let lay = &self.lay;
         let (n, np) = (lay.n, self.n_path);
         let nvar = lay.nvar;
-        let mut p = Triplets::default();
         let bv = &self.block_vars;
         let nb = bv.len() + 1;
+        let mut p = Triplets::with_capacity(lay.nodes.len() * nb * (nb + 1) / 2 + nvar);
         let mut zeta = vec![0.0; np];
         let mut mu = vec![0.0; n];
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
