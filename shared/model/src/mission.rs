@@ -4,6 +4,7 @@
 
 use crate::aircraft::{Aircraft, AircraftOverrides};
 use crate::geodetic::Origin;
+use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -79,8 +80,8 @@ pub struct Obstacle {
 impl Obstacle {
     /// Distance from `p` (x, y, h) to the centre minus the radius: negative inside.
     pub fn clearance(&self, p: [f64; 3]) -> f64 {
-        let d = [p[0] - self.x_m, p[1] - self.y_m, p[2] - self.z_m];
-        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - self.radius_m
+        nalgebra::distance(&Point3::from(p), &Point3::new(self.x_m, self.y_m, self.z_m))
+            - self.radius_m
     }
 
     /// Radius of the keep-out circle in the horizontal plane at altitude `h`; zero above the dome.

@@ -3,6 +3,7 @@
 //! others, hemispherical obstacles placed between targets. The same seed gives the same mission.
 
 use crate::mission::{Mission, Obstacle, State, Target, Uav};
+use nalgebra::{Point2, Vector2, distance};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
@@ -33,18 +34,15 @@ pub fn random_mission(spec: &RandomMissionSpec) -> Mission {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     // Targets: grow a cluster, each new one 25–45 km from a random earlier one and ≥ 25 km
     // from all.
-    let mut pts: Vec<[f64; 2]> = vec![[0.0, 0.0]];
+    let mut pts: Vec<Point2<f64>> = vec![Point2::origin()];
     let mut guard = 0;
     while pts.len() < spec.targets && guard < 100_000 {
         guard += 1;
         let base = pts[rng.random_range(0..pts.len())];
         let r = rng.random_range(25_000.0..45_000.0);
         let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-        let p = [base[0] + r * a.cos(), base[1] + r * a.sin()];
-        if pts
-            .iter()
-            .all(|q| (q[0] - p[0]).hypot(q[1] - p[1]) >= 25_000.0)
-        {
+        let p = base + Vector2::new(r * a.cos(), r * a.sin());
+        if pts.iter().all(|q| distance(q, &p) >= 25_000.0) {
             pts.push(p);
         }
     }
@@ -55,8 +53,8 @@ pub fn random_mission(spec: &RandomMissionSpec) -> Mission {
         .map(|(j, p)| Target {
             id: j as u32 + 1,
             state: state(
-                p[0],
-                p[1],
+                p.x,
+                p.y,
                 rng.random_range(3500.0..4500.0),
                 250.0,
                 rng.random_range(0.0..360.0),
@@ -66,12 +64,12 @@ pub fn random_mission(spec: &RandomMissionSpec) -> Mission {
     let (min_x, max_x) = pts
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p[0]), b.max(p[0]))
+            (a.min(p.x), b.max(p.x))
         });
     let (min_y, max_y) = pts
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p[1]), b.max(p[1]))
+            (a.min(p.y), b.max(p.y))
         });
     // Entries in a row south-west of the area, 3–6 km apart; exits north-east of it.
     let mut uavs = Vec::new();
@@ -114,16 +112,18 @@ pub fn random_mission(spec: &RandomMissionSpec) -> Mission {
         guard += 1;
         let i = rng.random_range(0..pts.len());
         let j = rng.random_range(0..pts.len());
-        let d = (pts[i][0] - pts[j][0]).hypot(pts[i][1] - pts[j][1]);
+        let d = distance(&pts[i], &pts[j]);
         if i == j || d > 46_000.0 {
             continue;
         }
         let f = rng.random_range(0.35..0.65);
         let off = rng.random_range(-2000.0..2000.0);
-        let (ux, uy) = ((pts[j][0] - pts[i][0]) / d, (pts[j][1] - pts[i][1]) / d);
+        let ij = pts[j] - pts[i];
+        let left = Vector2::new(-ij.y, ij.x) / d; // unit, left of i→j
+        let c = pts[i] + ij * f + left * off;
         let o = Obstacle {
-            x_m: pts[i][0] + f * (pts[j][0] - pts[i][0]) - off * uy,
-            y_m: pts[i][1] + f * (pts[j][1] - pts[i][1]) + off * ux,
+            x_m: c.x,
+            y_m: c.y,
             z_m: 0.0,
             radius_m: rng.random_range(4500.0..6000.0),
         };

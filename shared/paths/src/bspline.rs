@@ -2,6 +2,8 @@
 //! basis values and first and second derivatives at a parameter, evaluation, and an
 //! arc-length table so that a spline can be sampled by distance flown.
 
+use nalgebra::{Point2, Vector2};
+
 /// A clamped cubic B-spline basis with `spans` unit spans: knots
 /// 0,0,0,0,1,…,spans−1,spans,spans,spans,spans and `spans + 3` control points.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,27 +115,23 @@ impl CubicBasis {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spline2 {
     pub basis: CubicBasis,
-    pub control: Vec<[f64; 2]>,
+    pub control: Vec<Point2<f64>>,
     /// Cumulative arc length at parameters `u_table` (for sampling by distance).
     u_table: Vec<f64>,
     s_table: Vec<f64>,
 }
 
-fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-fn combine(b: &[f64; 4], first: usize, ctrl: &[[f64; 2]]) -> [f64; 2] {
-    let mut p = [0.0; 2];
-    for r in 0..4 {
-        p[0] += b[r] * ctrl[first + r][0];
-        p[1] += b[r] * ctrl[first + r][1];
+/// Σ b_r d_{first+r}: the control points weighted by four basis values.
+fn combine(b: &[f64; 4], first: usize, ctrl: &[Point2<f64>]) -> Vector2<f64> {
+    let mut p = Vector2::zeros();
+    for (w, d) in b.iter().zip(&ctrl[first..first + 4]) {
+        p += d.coords * *w;
     }
     p
 }
 
 impl Spline2 {
-    pub fn new(control: Vec<[f64; 2]>) -> Self {
+    pub fn new(control: Vec<Point2<f64>>) -> Self {
         assert!(control.len() >= 4);
         let basis = CubicBasis::new(control.len() - 3);
         let mut s = Spline2 {
@@ -147,10 +145,10 @@ impl Spline2 {
     }
 
     /// Position, first and second derivative with respect to the parameter.
-    pub fn eval(&self, u: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+    pub fn eval(&self, u: f64) -> (Point2<f64>, Vector2<f64>, Vector2<f64>) {
         let b = self.basis.at(u);
         (
-            combine(&b.n, b.first, &self.control),
+            Point2::from(combine(&b.n, b.first, &self.control)),
             combine(&b.d1, b.first, &self.control),
             combine(&b.d2, b.first, &self.control),
         )
@@ -159,8 +157,8 @@ impl Spline2 {
     /// Signed curvature (positive turning right, i.e. clockwise) at parameter `u`.
     pub fn curvature(&self, u: f64) -> f64 {
         let (_, d1, d2) = self.eval(u);
-        let speed = d1[0].hypot(d1[1]);
-        -(d1[0] * d2[1] - d1[1] * d2[0]) / (speed * speed * speed)
+        let speed = d1.norm();
+        -d1.perp(&d2) / (speed * speed * speed)
     }
 
     fn build_table(&mut self) {
@@ -191,7 +189,7 @@ impl Spline2 {
             let a = k as f64 * h;
             for (x, w) in X.iter().zip(W) {
                 let (_, d1, _) = self.eval(a + 0.5 * h * (x + 1.0));
-                s += 0.5 * h * w * (d1[0] * d1[0] + d1[1] * d1[1]).sqrt();
+                s += 0.5 * h * w * d1.norm();
             }
             self.u_table.push(a + h);
             self.s_table.push(s);
@@ -220,7 +218,7 @@ impl Spline2 {
         for _ in 0..2 {
             let sl = s0 + self.segment_length(u0, u);
             let (_, d1, _) = self.eval(u);
-            let sp = d1[0].hypot(d1[1]);
+            let sp = d1.norm();
             if sp > 0.0 {
                 u = (u - (sl - s) / sp).clamp(u0, u1);
             }
@@ -247,7 +245,7 @@ impl Spline2 {
         for i in 0..self.control.len() - 1 {
             let den = self.basis_knot(i + 4) - self.basis_knot(i + 1);
             if den > 0.0 {
-                let d = dist2(self.control[i + 1], self.control[i]);
+                let d = nalgebra::distance(&self.control[i + 1], &self.control[i]);
                 m = m.max(3.0 * d / den);
             }
         }
@@ -270,7 +268,7 @@ impl Spline2 {
             .zip(W)
             .map(|(x, w)| {
                 let (_, d1, _) = self.eval(a + 0.5 * h * (x + 1.0));
-                0.5 * h * w * (d1[0] * d1[0] + d1[1] * d1[1]).sqrt()
+                0.5 * h * w * d1.norm()
             })
             .sum()
     }

@@ -4,10 +4,11 @@
 //! bound on their length, so most edges solve no SOCP at all and obstacle edges few.
 
 use crate::dubins::{self, Word};
-use crate::geom::Pose2;
+use crate::geom::{Pose2, dist};
 use crate::horizontal::{HorizontalPath, Piece};
 use crate::path3d::Path3;
 use crate::socp_spline::{self, Disc, SplineSettings};
+use nalgebra::Point2;
 use std::sync::Arc;
 use uavmp_model::{Aircraft, Obstacle, StateRad};
 
@@ -175,14 +176,14 @@ fn cbc_lower_bound(p: &Path3, obstacles: &[Obstacle], h_top: f64) -> f64 {
     };
     let p1 = first.pose_at(first.length());
     let p2 = last.pose_at(0.0);
-    let d = (p2.x - p1.x).hypot(p2.y - p1.y);
+    let d = dist(p1.point(), p2.point());
     let u = p1.heading();
     let mut middle = d;
     for o in obstacles {
         let r = o.keep_out_radius(h_top);
-        let (rx, ry) = (o.x_m - p1.x, o.y_m - p1.y);
-        let along = rx * u[0] + ry * u[1];
-        let lateral = (rx * u[1] - ry * u[0]).abs();
+        let rel = Point2::new(o.x_m, o.y_m) - p1.point();
+        let along = rel.dot(&u);
+        let lateral = rel.perp(&u).abs();
         if r <= lateral || along <= 0.0 || along >= d {
             continue;
         }
@@ -240,7 +241,7 @@ fn cbc_candidate(
             .filter_map(|o| {
                 let r = o.keep_out_radius(h_c);
                 (r > 0.0).then(|| Disc {
-                    centre: [o.x_m, o.y_m],
+                    centre: Point2::new(o.x_m, o.y_m),
                     radius: r + SPLINE_MARGIN_M,
                 })
             })
@@ -271,15 +272,15 @@ fn cbc_candidate(
 /// over a wider window. Keeping each SOCP local bounds its size by the obstacles', not by
 /// the edge's length.
 fn avoiding_middle(p1: &Pose2, p2: &Pose2, discs: &[Disc], r_h: f64) -> Option<Vec<Piece>> {
-    let d = (p2.x - p1.x).hypot(p2.y - p1.y);
+    let d = dist(p1.point(), p2.point());
     let u = p1.heading();
-    let at = |t: f64| Pose2::new(p1.x + t * u[0], p1.y + t * u[1], p1.course);
+    let at = |t: f64| Pose2::at(p1.point() + u * t, p1.course);
     // Blocked stretches of the chord, widened, merged.
     let mut windows: Vec<(f64, f64)> = Vec::new();
     for c in discs {
-        let (rx, ry) = (c.centre[0] - p1.x, c.centre[1] - p1.y);
-        let along = rx * u[0] + ry * u[1];
-        let lateral = (rx * u[1] - ry * u[0]).abs();
+        let rel = c.centre - p1.point();
+        let along = rel.dot(&u);
+        let lateral = rel.perp(&u).abs();
         if lateral >= c.radius {
             continue;
         }
@@ -362,13 +363,13 @@ fn avoiding_middle(p1: &Pose2, p2: &Pose2, discs: &[Disc], r_h: f64) -> Option<V
 /// Whether a disc can matter for a middle segment between `a` and `b`: its centre lies
 /// within radius + a lateral allowance (a third of the chord, at most 20 km) of the chord.
 fn near_chord(d: &Disc, a: &Pose2, b: &Pose2) -> bool {
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    let l2 = dx * dx + dy * dy;
+    let ab = b.point() - a.point();
+    let rel = d.centre - a.point();
+    let l2 = ab.norm_squared();
     let t = if l2 > 0.0 {
-        (((d.centre[0] - a.x) * dx + (d.centre[1] - a.y) * dy) / l2).clamp(0.0, 1.0)
+        (rel.dot(&ab) / l2).clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let dist = (d.centre[0] - a.x - t * dx).hypot(d.centre[1] - a.y - t * dy);
-    dist < d.radius + (l2.sqrt() / 3.0).min(20_000.0)
+    (rel - ab * t).norm() < d.radius + (l2.sqrt() / 3.0).min(20_000.0)
 }

@@ -119,10 +119,9 @@ struct Normalised {
 
 impl Normalised {
     fn new(from: &Pose2, to: &Pose2, r: f64) -> Self {
-        let dx = to.x - from.x;
-        let dy = to.y - from.y;
-        let d = dx.hypot(dy) / r;
-        let phi = if d > 0.0 { dy.atan2(dx) } else { 0.0 };
+        let v = to.point() - from.point();
+        let d = v.norm() / r;
+        let phi = if d > 0.0 { v.y.atan2(v.x) } else { 0.0 };
         // Mathematical headings θ = π/2 − ψ.
         let alpha = m2pi(FRAC_PI_2 - from.course - phi);
         let beta = m2pi(FRAC_PI_2 - to.course - phi);

@@ -1,6 +1,7 @@
 //! Plane geometry in the compass convention of docs/specification.md: course ψ = 0 points to +y and grows
 //! clockwise, so the unit heading is (sin ψ, cos ψ) and a right turn makes ψ grow.
 
+use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 
 /// A horizontal pose: position (m) and compass course (rad).
@@ -16,26 +17,34 @@ impl Pose2 {
         Pose2 { x, y, course }
     }
 
-    pub fn heading(&self) -> [f64; 2] {
+    /// The pose at point `p` with course `course`.
+    #[inline]
+    pub fn at(p: Point2<f64>, course: f64) -> Self {
+        Pose2::new(p.x, p.y, course)
+    }
+
+    #[inline]
+    pub fn heading(&self) -> Vector2<f64> {
         heading(self.course)
     }
 
-    pub fn point(&self) -> [f64; 2] {
-        [self.x, self.y]
+    #[inline]
+    pub fn point(&self) -> Point2<f64> {
+        Point2::new(self.x, self.y)
     }
 }
 
 /// Unit vector of a compass course.
 #[inline]
-pub fn heading(course: f64) -> [f64; 2] {
+pub fn heading(course: f64) -> Vector2<f64> {
     let (s, c) = course.sin_cos();
-    [s, c]
+    Vector2::new(s, c)
 }
 
 /// Compass course of a direction vector.
 #[inline]
-pub fn course_of(d: [f64; 2]) -> f64 {
-    d[0].atan2(d[1])
+pub fn course_of(d: Vector2<f64>) -> f64 {
+    d.x.atan2(d.y)
 }
 
 /// Angle wrapped to [0, 2π).
@@ -52,9 +61,10 @@ pub fn wrap_pi(a: f64) -> f64 {
     if r > std::f64::consts::PI { r - TAU } else { r }
 }
 
+/// Euclidean distance between two points.
 #[inline]
-pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
+pub fn dist(a: Point2<f64>, b: Point2<f64>) -> f64 {
+    (a - b).norm()
 }
 
 /// Turn direction: `Left` makes the course decrease (counter-clockwise seen from above).
@@ -83,10 +93,10 @@ impl Turn {
 
     /// Centre of the turning circle of radius `r` tangent to `pose`.
     #[inline]
-    pub fn centre(self, pose: &Pose2, r: f64) -> [f64; 2] {
+    pub fn centre(self, pose: &Pose2, r: f64) -> Point2<f64> {
         let (s, c) = pose.course.sin_cos();
-        let k = self.sign() * r;
-        [pose.x + k * c, pose.y - k * s]
+        // (cos ψ, −sin ψ) is the heading turned a quarter to the right.
+        pose.point() + Vector2::new(c, -s) * (self.sign() * r)
     }
 }
 
@@ -95,16 +105,12 @@ impl Turn {
 #[inline]
 pub fn advance(pose: &Pose2, turn: Option<Turn>, r: f64, s: f64) -> Pose2 {
     match turn {
-        None => {
-            let (sn, cs) = pose.course.sin_cos();
-            Pose2::new(pose.x + s * sn, pose.y + s * cs, pose.course)
-        }
+        None => Pose2::at(pose.point() + pose.heading() * s, pose.course),
         Some(t) => {
             let sg = t.sign();
-            let c = t.centre(pose, r);
             let psi = pose.course + sg * s / r;
             let (sn, cs) = psi.sin_cos();
-            Pose2::new(c[0] - sg * r * cs, c[1] + sg * r * sn, psi)
+            Pose2::at(t.centre(pose, r) - Vector2::new(cs, -sn) * (sg * r), psi)
         }
     }
 }

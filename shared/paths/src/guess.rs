@@ -11,6 +11,7 @@ use crate::geom::Pose2;
 use crate::horizontal::{HorizontalPath, Piece};
 use crate::path3d::Path3;
 use crate::socp_spline::{self, Disc, SplineSettings};
+use nalgebra::{Point2, Point3};
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 use uavmp_model::{Aircraft, Obstacle, StateRad, air_density};
@@ -100,8 +101,7 @@ fn from_path(
     for k in 0..SAMPLES {
         let q = path.point_at(l * k as f64 / (SAMPLES - 1) as f64);
         if let Some((p, _, v_prev)) = prev {
-            let d = ((q.p[0] - p[0]).powi(2) + (q.p[1] - p[1]).powi(2) + (q.p[2] - p[2]).powi(2))
-                .sqrt();
+            let d = nalgebra::distance(&Point3::from(q.p), &Point3::from(p));
             s3 += d;
             let v = from.v + (to.v - from.v) * (s3 / len3).min(1.0);
             t += d / (0.5 * (v + v_prev));
@@ -138,7 +138,7 @@ fn discs_at(obstacles: &[Obstacle], h: f64) -> Vec<Disc> {
         .filter_map(|o| {
             let r = o.keep_out_radius(h);
             (r > 0.0).then(|| Disc {
-                centre: [o.x_m, o.y_m],
+                centre: Point2::new(o.x_m, o.y_m),
                 radius: r + crate::cbc::SPLINE_MARGIN_M,
             })
         })
@@ -197,12 +197,11 @@ pub fn bspline(
     let discs = discs_at(obstacles, h_low);
     let spline = socp_spline::avoid(&p0, &p1, &discs, ac.r_h_m, 0.0, &SplineSettings::default())
         .unwrap_or_else(|| {
-            let d = (p1.x - p0.x).hypot(p1.y - p0.y) / 3.0;
-            let (t0, t1) = (p0.heading(), p1.heading());
+            let d = crate::geom::dist(p0.point(), p1.point()) / 3.0;
             Spline2::new(vec![
                 p0.point(),
-                [p0.x + d * t0[0], p0.y + d * t0[1]],
-                [p1.x - d * t1[0], p1.y - d * t1[1]],
+                p0.point() + p0.heading() * d,
+                p1.point() - p1.heading() * d,
                 p1.point(),
             ])
         });

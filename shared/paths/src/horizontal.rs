@@ -4,6 +4,7 @@
 use crate::bspline::Spline2;
 use crate::dubins::DubinsPath;
 use crate::geom::{Pose2, Turn, advance, course_of, dist};
+use nalgebra::{Point2, Vector2};
 use std::f64::consts::TAU;
 use std::sync::Arc;
 
@@ -41,18 +42,18 @@ impl Piece {
             Piece::Line { start, .. } => advance(start, None, 0.0, s),
             Piece::Spline(sp) => {
                 let (p, d1, _) = sp.eval(sp.u_at(s));
-                Pose2::new(p[0], p[1], course_of(d1))
+                Pose2::at(p, course_of(d1))
             }
         }
     }
 
     /// A lower bound on the horizontal distance from `c` to any point of the piece.
-    pub fn distance_lower_bound(&self, c: [f64; 2]) -> f64 {
+    pub fn distance_lower_bound(&self, c: Point2<f64>) -> f64 {
         match self {
             Piece::Line { start, length } => {
                 let h = start.heading();
-                let t = ((c[0] - start.x) * h[0] + (c[1] - start.y) * h[1]).clamp(0.0, *length);
-                dist(c, [start.x + t * h[0], start.y + t * h[1]])
+                let t = (c - start.point()).dot(&h).clamp(0.0, *length);
+                dist(c, start.point() + h * t)
             }
             Piece::Arc {
                 start,
@@ -67,7 +68,10 @@ impl Piece {
                 }
                 // Angle of c seen from the centre, compared with the swept angles.
                 let end = advance(start, Some(*turn), *radius, *length);
-                let ang = |p: [f64; 2]| (p[1] - centre[1]).atan2(p[0] - centre[0]);
+                let ang = |p: Point2<f64>| {
+                    let v = p - centre;
+                    v.y.atan2(v.x)
+                };
                 let a0 = ang(start.point());
                 let sweep = -turn.sign() * length / radius; // mathematical (ccw) sweep
                 let ac = ang(c);
@@ -84,16 +88,17 @@ impl Piece {
             }
             Piece::Spline(sp) => {
                 // The curve lies in the convex hull of its control points, inside their box.
-                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                let (mut lo, mut hi) = (
+                    Point2::from([f64::INFINITY; 2]),
+                    Point2::from([f64::NEG_INFINITY; 2]),
+                );
                 for p in &sp.control {
-                    for k in 0..2 {
-                        lo[k] = lo[k].min(p[k]);
-                        hi[k] = hi[k].max(p[k]);
-                    }
+                    lo = lo.inf(p);
+                    hi = hi.sup(p);
                 }
-                let dx = (lo[0] - c[0]).max(c[0] - hi[0]).max(0.0);
-                let dy = (lo[1] - c[1]).max(c[1] - hi[1]).max(0.0);
-                dx.hypot(dy)
+                // Per axis, how far c lies outside [lo, hi].
+                let gap = (lo - c).sup(&(c - hi)).sup(&Vector2::zeros());
+                gap.norm()
             }
         }
     }

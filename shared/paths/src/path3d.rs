@@ -2,8 +2,10 @@
 //! stage 1). Where the altitude change is too steep for the horizontal length, whole
 //! circles are added to an end arc (helix turns) instead of failing.
 
+use crate::geom::dist;
 use crate::horizontal::{HorizontalPath, Piece};
 use crate::vertical::{VerticalError, VerticalProfile};
+use nalgebra::Point2;
 use std::f64::consts::TAU;
 use uavmp_model::{Obstacle, StateRad};
 
@@ -118,7 +120,7 @@ impl Path3 {
         for piece in &self.horizontal.pieces {
             near.clear();
             for o in obstacles {
-                let lb = piece.distance_lower_bound([o.x_m, o.y_m]);
+                let lb = piece.distance_lower_bound(Point2::new(o.x_m, o.y_m));
                 if lb >= o.radius_m {
                     worst = worst.min(lb - o.radius_m);
                 } else {
@@ -142,12 +144,11 @@ impl Path3 {
     fn piece_clearance(&self, piece: &Piece, s0: f64, near: &[&Obstacle], step_h_m: f64) -> f64 {
         let slope = 1.0 / self.max_abs_pitch().cos();
         let mut worst = f64::INFINITY;
-        let mut check = |xy: [f64; 2], s_local: &dyn Fn() -> f64, step_h: f64| {
+        let mut check = |xy: Point2<f64>, s_local: &dyn Fn() -> f64, step_h: f64| {
             let margin = 0.5 * step_h * slope;
             let mut h: Option<f64> = None;
             for o in near {
-                let (dx, dy) = (xy[0] - o.x_m, xy[1] - o.y_m);
-                let dh = (dx * dx + dy * dy).sqrt();
+                let dh = dist(xy, Point2::new(o.x_m, o.y_m));
                 // The horizontal distance alone bounds the 3D one; the altitude (which needs
                 // the arc length, costly on a spline) only where that is not enough.
                 if dh - margin >= o.radius_m {
@@ -155,7 +156,7 @@ impl Path3 {
                     continue;
                 }
                 let hh = *h.get_or_insert_with(|| self.vertical.at(s0 + s_local()).0);
-                worst = worst.min(o.clearance([xy[0], xy[1], hh]) - margin);
+                worst = worst.min(o.clearance([xy.x, xy.y, hh]) - margin);
             }
         };
         match piece {
@@ -174,9 +175,9 @@ impl Path3 {
                 let h = start.heading();
                 let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
                 for o in near {
-                    let (rx, ry) = (o.x_m - start.x, o.y_m - start.y);
-                    let along = rx * h[0] + ry * h[1];
-                    let lat2 = (rx * rx + ry * ry) - along * along;
+                    let rel = Point2::new(o.x_m, o.y_m) - start.point();
+                    let along = rel.dot(&h);
+                    let lat2 = rel.norm_squared() - along * along;
                     let r = o.radius_m + step_h_m;
                     if lat2 < r * r {
                         let half = (r * r - lat2).sqrt();
@@ -190,7 +191,7 @@ impl Path3 {
                     let step = (hi - lo) / n as f64;
                     for k in 0..=n {
                         let s = lo + k as f64 * step;
-                        check([start.x + s * h[0], start.y + s * h[1]], &|| s, step);
+                        check(start.point() + h * s, &|| s, step);
                     }
                 }
             }
@@ -200,7 +201,7 @@ impl Path3 {
                 let step = len / n as f64;
                 for k in 0..=n {
                     let pose = piece.pose_at(k as f64 * step);
-                    check([pose.x, pose.y], &|| k as f64 * step, step);
+                    check(pose.point(), &|| k as f64 * step, step);
                 }
             }
         }

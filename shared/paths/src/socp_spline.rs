@@ -11,11 +11,12 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use nalgebra::{Point2, Vector2};
 
 /// A keep-out disc in the horizontal plane (already inflated by the margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Disc {
-    pub centre: [f64; 2],
+    pub centre: Point2<f64>,
     pub radius: f64,
 }
 
@@ -47,35 +48,31 @@ impl Default for SplineSettings {
 /// An affine expression of the decision variables with 2D coefficients.
 #[derive(Clone, Default)]
 struct Affine2 {
-    c: [f64; 2],
-    terms: Vec<(usize, [f64; 2])>,
+    c: Vector2<f64>,
+    terms: Vec<(usize, Vector2<f64>)>,
 }
 
 impl Affine2 {
-    fn dot(&self, w: [f64; 2]) -> (f64, Vec<(usize, f64)>) {
+    fn dot(&self, w: Vector2<f64>) -> (f64, Vec<(usize, f64)>) {
         (
-            self.c[0] * w[0] + self.c[1] * w[1],
-            self.terms
-                .iter()
-                .map(|(j, v)| (*j, v[0] * w[0] + v[1] * w[1]))
-                .collect(),
+            self.c.dot(&w),
+            self.terms.iter().map(|(j, v)| (*j, v.dot(&w))).collect(),
         )
     }
 
-    fn value(&self, z: &[f64]) -> [f64; 2] {
+    fn value(&self, z: &[f64]) -> Vector2<f64> {
         let mut p = self.c;
         for (j, v) in &self.terms {
-            p[0] += v[0] * z[*j];
-            p[1] += v[1] * z[*j];
+            p += v * z[*j];
         }
         p
     }
 
     fn minus(&self, other: &Affine2) -> Affine2 {
         let mut terms = self.terms.clone();
-        terms.extend(other.terms.iter().map(|(j, v)| (*j, [-v[0], -v[1]])));
+        terms.extend(other.terms.iter().map(|(j, v)| (*j, -v)));
         Affine2 {
-            c: [self.c[0] - other.c[0], self.c[1] - other.c[1]],
+            c: self.c - other.c,
             terms,
         }
     }
@@ -125,17 +122,17 @@ pub fn avoid(
     if d < 1.0 {
         return None;
     }
-    // Scaled frame: origin at P1, unit = |P1P2|.
+    // Scaled frame: origin at P1, unit = |P1P2|; points there are vectors from P1.
     let scale = d;
-    let to_s = |p: [f64; 2]| [(p[0] - p1.x) / scale, (p[1] - p1.y) / scale];
-    let from_s = |p: [f64; 2]| [p1.x + p[0] * scale, p1.y + p[1] * scale];
+    let to_s = |p: Point2<f64>| (p - p1.point()) / scale;
+    let from_s = |v: Vector2<f64>| p1.point() + v * scale;
     let t1 = p1.heading();
     let t2 = p2.heading();
     let q2 = to_s(p2.point());
     let discs_s: Vec<Disc> = discs
         .iter()
         .map(|c| Disc {
-            centre: to_s(c.centre),
+            centre: Point2::from(to_s(c.centre)),
             radius: c.radius / scale,
         })
         .collect();
@@ -165,17 +162,15 @@ pub fn avoid(
             if k == 0 {
                 // d0 = P1 = origin
             } else if k == 1 {
-                e.terms.push((ia, [wr * t1[0], wr * t1[1]]));
+                e.terms.push((ia, t1 * wr));
             } else if k == n_ctrl - 2 {
-                e.c[0] += wr * q2[0];
-                e.c[1] += wr * q2[1];
-                e.terms.push((ib, [-wr * t2[0], -wr * t2[1]]));
+                e.c += q2 * wr;
+                e.terms.push((ib, t2 * -wr));
             } else if k == n_ctrl - 1 {
-                e.c[0] += wr * q2[0];
-                e.c[1] += wr * q2[1];
+                e.c += q2 * wr;
             } else {
-                e.terms.push((free(k, 0), [wr, 0.0]));
-                e.terms.push((free(k, 1), [0.0, wr]));
+                e.terms.push((free(k, 0), Vector2::new(wr, 0.0)));
+                e.terms.push((free(k, 1), Vector2::new(0.0, wr)));
             }
         }
         e
@@ -200,18 +195,18 @@ pub fn avoid(
     let mut z = vec![0.0; n_var];
     z[ia] = 1.0 / (3.0 * spans as f64);
     z[ib] = z[ia];
-    let ex = [q2[0], q2[1]]; // unit chord (scaled frame, |q2| = 1)
-    let ey = [-ex[1], ex[0]]; // left of the chord
+    let ex = q2; // unit chord (scaled frame, |q2| = 1)
+    let ey = Vector2::new(-ex.y, ex.x); // left of the chord
     for k in 2..=spans {
         let f = (k - 1) as f64 / (spans - 1) as f64;
-        let a = [z[ia] * t1[0], z[ia] * t1[1]];
-        let b = [q2[0] - z[ib] * t2[0], q2[1] - z[ib] * t2[1]];
-        let p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
-        let al = p[0] * ex[0] + p[1] * ex[1];
-        let mut lat = p[0] * ey[0] + p[1] * ey[1];
+        let a = t1 * z[ia];
+        let b = q2 - t2 * z[ib];
+        let p = a + (b - a) * f;
+        let al = p.dot(&ex);
+        let mut lat = p.dot(&ey);
         for c in &discs_s {
-            let c_al = c.centre[0] * ex[0] + c.centre[1] * ex[1];
-            let c_lat = c.centre[0] * ey[0] + c.centre[1] * ey[1];
+            let c_al = c.centre.coords.dot(&ex);
+            let c_lat = c.centre.coords.dot(&ey);
             let reach = 1.3 * c.radius;
             let da = al - c_al;
             if da.abs() >= reach {
@@ -229,8 +224,9 @@ pub fn avoid(
                 lat = need;
             }
         }
-        z[free(k, 0)] = al * ex[0] + lat * ey[0];
-        z[free(k, 1)] = al * ex[1] + lat * ey[1];
+        let q = ex * al + ey * lat;
+        z[free(k, 0)] = q.x;
+        z[free(k, 1)] = q.y;
     }
     let chord_normal = ey;
 
@@ -252,7 +248,7 @@ pub fn avoid(
     // sparsity pattern holds and Clarabel's data can be updated in place (no new symbolic
     // factorisation); they are chosen again, with a new problem, when a sample outside the
     // set comes near a disc.
-    let near_pairs = |pts: &[[f64; 2]]| -> Vec<(usize, usize)> {
+    let near_pairs = |pts: &[Point2<f64>]| -> Vec<(usize, usize)> {
         let mut v = Vec::new();
         for (kd, c) in discs_s.iter().enumerate() {
             for (i, p) in pts.iter().enumerate() {
@@ -267,11 +263,11 @@ pub fn avoid(
     let mut solver: Option<DefaultSolver> = None;
     let mut solver_reset = false;
     for iteration in 0..settings.max_iterations {
-        let p_now: Vec<[f64; 2]> = pos.iter().map(|e| e.value(&z)).collect();
+        let p_now: Vec<Point2<f64>> = pos.iter().map(|e| Point2::from(e.value(&z))).collect();
         if solver.is_none() {
             pairs = near_pairs(&p_now);
         }
-        let v_now: Vec<[f64; 2]> = vel.iter().map(|e| e.value(&z)).collect();
+        let v_now: Vec<Vector2<f64>> = vel.iter().map(|e| e.value(&z)).collect();
         let len_now: f64 = p_now.windows(2).map(|w| dist(w[0], w[1])).sum();
         let v_ref = 0.8 * len_now / spans as f64;
 
@@ -286,29 +282,17 @@ pub fn avoid(
         // (disc, sample) pairs near each other (the others are checked after the solve).
         for &(kd, i) in &pairs {
             let c = &discs_s[kd];
-            let v = [p_now[i][0] - c.centre[0], p_now[i][1] - c.centre[1]];
-            let l = v[0].hypot(v[1]);
-            let n = if l > 1e-12 {
-                [v[0] / l, v[1] / l]
-            } else {
-                chord_normal
-            };
+            let n = (p_now[i] - c.centre)
+                .try_normalize(1e-12)
+                .unwrap_or(chord_normal);
             let (c0, mut terms) = pos[i].dot(n);
             terms.push((i_sigma + kd, 1.0));
             // g = c0 + terms·z − n·c − ρ ≥ 0
-            lin.push_expr(
-                c0 - (n[0] * c.centre[0] + n[1] * c.centre[1]) - c.radius,
-                &terms,
-            );
+            lin.push_expr(c0 - n.dot(&c.centre.coords) - c.radius, &terms);
         }
         // Speed: t·p' ≥ v_ref, t the current unit tangent.
         for i in 0..m {
-            let l = v_now[i][0].hypot(v_now[i][1]);
-            let t = if l > 1e-12 {
-                [v_now[i][0] / l, v_now[i][1] / l]
-            } else {
-                t1
-            };
+            let t = v_now[i].try_normalize(1e-12).unwrap_or(t1);
             let (c0, terms) = vel[i].dot(t);
             lin.push_expr(c0 - v_ref, &terms);
         }
@@ -319,18 +303,18 @@ pub fn avoid(
         for i in 0..m - 1 {
             let dp = pos[i + 1].minus(&pos[i]);
             rows.push_expr(0.0, &[(i_tau + i, 1.0)]);
-            let (cx, tx) = dp.dot([1.0, 0.0]);
+            let (cx, tx) = dp.dot(Vector2::x());
             rows.push_expr(cx, &tx);
-            let (cy, ty) = dp.dot([0.0, 1.0]);
+            let (cy, ty) = dp.dot(Vector2::y());
             rows.push_expr(cy, &ty);
             cones.push(SupportedConeT::SecondOrderConeT(3));
         }
         // Curvature: ‖p''‖ ≤ v_ref²/R, which with |p'| ≥ v_ref bounds κ by 1/R.
         for e in &acc {
             rows.push_expr(v_ref * v_ref / r, &[]);
-            let (cx, tx) = e.dot([1.0, 0.0]);
+            let (cx, tx) = e.dot(Vector2::x());
             rows.push_expr(cx, &tx);
-            let (cy, ty) = e.dot([0.0, 1.0]);
+            let (cy, ty) = e.dot(Vector2::y());
             rows.push_expr(cy, &ty);
             cones.push(SupportedConeT::SecondOrderConeT(3));
         }
@@ -364,7 +348,7 @@ pub fn avoid(
         let len: f64 = z[i_tau..i_sigma].iter().sum();
         let converged = (prev_len - len).abs() <= settings.length_tolerance * len;
         prev_len = len;
-        let p_new: Vec<[f64; 2]> = pos.iter().map(|e| e.value(&z)).collect();
+        let p_new: Vec<Point2<f64>> = pos.iter().map(|e| Point2::from(e.value(&z))).collect();
         let clear = p_new.iter().all(|p| {
             discs_s
                 .iter()
@@ -393,11 +377,11 @@ pub fn avoid(
     // Control points in metres.
     let mut ctrl = Vec::with_capacity(n_ctrl);
     ctrl.push(p1.point());
-    ctrl.push(from_s([z[ia] * t1[0], z[ia] * t1[1]]));
+    ctrl.push(from_s(t1 * z[ia]));
     for k in 2..=spans {
-        ctrl.push(from_s([z[free(k, 0)], z[free(k, 1)]]));
+        ctrl.push(from_s(Vector2::new(z[free(k, 0)], z[free(k, 1)])));
     }
-    ctrl.push(from_s([q2[0] - z[ib] * t2[0], q2[1] - z[ib] * t2[1]]));
+    ctrl.push(from_s(q2 - t2 * z[ib]));
     ctrl.push(p2.point());
     let spline = Spline2::new(ctrl);
     // Curvature on a dense grid: the SOCP imposed it only at the samples.
@@ -406,7 +390,7 @@ pub fn avoid(
     for k in 0..=dense {
         let u = spans as f64 * k as f64 / dense as f64;
         let (_, d1, _) = spline.eval(u);
-        if d1[0].hypot(d1[1]) < 1e-9 || spline.curvature(u).abs() > kmax * (1.0 + 1e-9) {
+        if d1.norm() < 1e-9 || spline.curvature(u).abs() > kmax * (1.0 + 1e-9) {
             return None;
         }
     }

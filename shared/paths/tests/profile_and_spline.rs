@@ -1,6 +1,7 @@
 //! The vertical profile (known answers, monotone solve, end conditions) and the B-spline
 //! basis (partition of unity, derivatives against finite differences).
 
+use nalgebra::Point2;
 use uavmp_paths::bspline::{CubicBasis, Spline2};
 use uavmp_paths::vertical::{VerticalError, VerticalProfile};
 
@@ -96,14 +97,18 @@ fn cubic_basis_is_a_partition_of_unity_with_correct_derivatives() {
 
 #[test]
 fn spline_arc_length_table_inverts() {
-    let s = Spline2::new(vec![
-        [0.0, 0.0],
-        [1000.0, 0.0],
-        [3000.0, 2000.0],
-        [6000.0, 1000.0],
-        [8000.0, 5000.0],
-        [9000.0, 9000.0],
-    ]);
+    let s = Spline2::new(
+        [
+            [0.0, 0.0],
+            [1000.0, 0.0],
+            [3000.0, 2000.0],
+            [6000.0, 1000.0],
+            [8000.0, 5000.0],
+            [9000.0, 9000.0],
+        ]
+        .map(Point2::from)
+        .to_vec(),
+    );
     let l = s.length();
     // Polyline of a fine parameter sampling approaches the length from below.
     let n = 100_000;
