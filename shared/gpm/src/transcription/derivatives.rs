@@ -248,33 +248,36 @@ impl<P: OcpProblem> Transcription<'_, P> {
         let mut h = vec![0.0; nb * nb];
         let pos = |v: usize| bv.iter().position(|&b| b == v).unwrap();
         // One hyper-dual evaluation per pair with curvature, of f or g only where only that
-        // one has it; the buffers are made once per node.
+        // one has it. The node's values are unscaled once (what `fs` and `gs` do per call):
+        // a scaled variable's unit direction is its scale in physical units.
         let np = self.n_path;
-        let mut zd: Vec<HyperDual64> = self
+        let scale = |c: usize| if c < n { self.sx[c] } else { self.su[c - n] };
+        let mut xu: Vec<HyperDual64> = self
             .node_z(z, node)
             .iter()
-            .map(|&v| HyperDual64::from(v))
+            .enumerate()
+            .map(|(c, &v)| HyperDual64::from(v * scale(c)))
             .collect();
         let mut fd = vec![HyperDual64::from(0.0); n];
         let mut gd = vec![HyperDual64::from(0.0); np];
         for (&(a, b), &(in_f, in_g)) in self.hess_pairs.iter().zip(&self.hess_parts) {
-            zd[a].eps1 = 1.0;
-            zd[b].eps2 = 1.0;
+            xu[a].eps1 = scale(a);
+            xu[b].eps2 = scale(b);
             let mut s = 0.0;
             if in_f {
-                self.fs(&zd, &mut fd);
+                self.p.dynamics(&xu[..n], &xu[n..], &mut fd);
                 for i in 0..n {
-                    s -= half * t * mu[i] * fd[i].eps1eps2;
+                    s -= half * t * mu[i] * (fd[i].eps1eps2 * (self.ts / self.sx[i]));
                 }
             }
             if in_g {
-                self.gs(&zd, &mut gd);
+                self.p.path(&xu[..n], &xu[n..], &mut gd);
                 for (zi, g) in zeta.iter().zip(&gd) {
                     s -= zi * g.eps1eps2;
                 }
             }
-            zd[a].eps1 = 0.0;
-            zd[b].eps2 = 0.0;
+            xu[a].eps1 = 0.0;
+            xu[b].eps2 = 0.0;
             let (pa, pb) = (pos(a), pos(b));
             h[pa * nb + pb] = s;
             h[pb * nb + pa] = s;
