@@ -23,6 +23,10 @@ pub fn bin_dir() -> PathBuf {
 static BUILD: Once = Once::new();
 
 /// The path of a workspace binary; built once (release) if a test run did not build it.
+/// Only a missing binary is built: the README's test command builds every service's
+/// binary because each service package has a test of its own (tests/args.rs), so a
+/// binary left from an earlier build is never run stale by it; `cargo test -p
+/// uavmp-system-tests` alone can still meet one.
 pub fn bin(name: &str) -> PathBuf {
     let p = bin_dir().join(name);
     BUILD.call_once(|| {

@@ -145,7 +145,7 @@ pub fn uniform_grid(t_f: f64, dt_max: f64) -> Vec<f64> {
 /// Integrates ẋ = rhs(x, u(t)) from `x0` over the history (`rhs(x, u, ẋ)` writes ẋ),
 /// recording the state at every time of `grid` (increasing, from 0 to t_f). The integrator
 /// restarts at every breakpoint of the history, where the controls jump, so each step sees
-/// constant controls.
+/// constant controls; the step size is carried over from piece to piece.
 pub fn fly<F: FnMut(&[f64], &[f64], &mut [f64])>(
     mut rhs: F,
     history: &ControlHistory,
@@ -163,8 +163,8 @@ pub fn fly<F: FnMut(&[f64], &[f64], &mut [f64])>(
     };
     let mut x = x0.to_vec();
     let mut g = 0;
-    // Carried from piece to piece: the controls jump, but the states' derivatives only by
-    // what the controls add, so a piece need not start with a small step.
+    // Carried from piece to piece: the state derivatives jump only by the controls' share,
+    // so the last step size stays a good first guess.
     let mut step = 0.0;
     let record = |t: f64, x: &[f64], g: &mut usize, out: &mut Trajectory| {
         while *g < grid.len() && (grid[*g] - t).abs() <= 1e-12 * t.abs().max(1.0) {

@@ -4,8 +4,9 @@
 
 use num_dual::DualNum;
 
-/// Scalars the dynamics are written over: f64 for evaluation, `Dual64` for Jacobians,
-/// `HyperDual64` for the Lagrangian Hessian.
+/// Scalars the dynamics are written over: f64 for evaluation, `DualSVec64<12>` for a
+/// node's Jacobian (`Dual64` per column beyond 12 columns), `HyperDual64` for the
+/// Lagrangian Hessian.
 pub trait Scalar: DualNum<Primitive = f64> + Copy {}
 impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
 

@@ -75,10 +75,13 @@ const B4: [f64; 7] = [
     1.0 / 40.0,
 ];
 
-/// Integrates ẋ = rhs(t, x) from t0 to t1 (`rhs(t, x, ẋ)` writes ẋ), recording every
-/// accepted step (ends included) in `out` when one is given. `step`: the first step to try
-/// (0: 1 % of the span); on return, the step the error estimate suggests next, so that a
-/// run of short spans (the pieces of a control history) need not start small each time.
+/// Integrates ẋ = rhs(t, x) from t0 to t1 (`rhs(t, x, ẋ)` writes ẋ), recording the time
+/// and state after every accepted step in `out` when one is given (t0 itself is not
+/// recorded). `step`: the first step to try (≤ 0: 1 % of the span, at most the span and
+/// `max_step`); on return, the step proposed for after t1 — when the last step was cut short
+/// to end on t1, the larger of the step proposed before it and the one its error estimate
+/// gives — so that a run of short spans (the pieces of a control history) need not start
+/// small each time.
 pub fn dopri5<F: FnMut(f64, &[f64], &mut [f64])>(
     mut rhs: F,
     t0: f64,
@@ -226,5 +229,30 @@ mod tests {
             &mut 0.0,
         );
         assert!((x[0] - 10f64.cos()).abs() < 1e-8 && (x[1] + 10f64.sin()).abs() < 1e-8);
+    }
+
+    /// Spans integrated one after the other with the step carried: as accurate as one
+    /// span, and a sliver of a span (a step cut short to end on it) does not shrink the
+    /// step the next span starts with.
+    #[test]
+    fn the_step_carried_across_spans() {
+        let s = IntegrationSettings::default();
+        let grow = |_: f64, x: &[f64], dx: &mut [f64]| dx[0] = x[0];
+        let (mut x, mut step) = (vec![1.0], 0.0);
+        for i in 0..100 {
+            let (a, b) = (i as f64 / 100.0, (i + 1) as f64 / 100.0);
+            x = dopri5(grow, a, b, &x, &s, None, &mut step);
+        }
+        assert!((x[0] - std::f64::consts::E).abs() < 1e-8, "{}", x[0]);
+        let mut step = 0.0;
+        let x = dopri5(grow, 0.0, 1.0, &[1.0], &s, None, &mut step);
+        let before = step;
+        let x = dopri5(grow, 1.0, 1.0 + 1e-9, &x, &s, None, &mut step);
+        assert!(
+            step >= before,
+            "step {step} after a sliver, {before} before"
+        );
+        let x = dopri5(grow, 1.0 + 1e-9, 2.0, &x, &s, None, &mut step);
+        assert!((x[0] - 2f64.exp()).abs() < 1e-7, "{}", x[0]);
     }
 }

@@ -232,8 +232,8 @@ impl<'a, P: OcpProblem> Transcription<'a, P> {
         for (node, &(j, k)) in lay.nodes.iter().enumerate() {
             let lin = &lins[node];
             let base = lay.x(j, k);
-            for ((p, a), b) in xphys.iter_mut().zip(&z[base..base + n]).zip(&self.sx) {
-                *p = a * b;
+            for ((xp, zi), sxi) in xphys.iter_mut().zip(&z[base..base + n]).zip(&self.sx) {
+                *xp = zi * sxi;
             }
             for i in 0..np {
                 let gi = node * np + i;

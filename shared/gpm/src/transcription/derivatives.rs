@@ -162,34 +162,46 @@ impl<P: OcpProblem> Transcription<'_, P> {
         let mut jf = vec![0.0; n * nz];
         let mut jg = vec![0.0; np * nz];
         if cols.len() <= JACOBIAN_DUALS {
-            let mut zv: Vec<JDual> = z.iter().map(|&v| JDual::from_re(v)).collect();
-            for (k, &c) in cols.iter().enumerate() {
-                zv[c] = zv[c].derivative(k);
-            }
-            let mut fv = vec![JDual::from_re(0.0); n];
-            let mut gv = vec![JDual::from_re(0.0); np];
-            self.fs(&zv, &mut fv);
-            self.gs(&zv, &mut gv);
-            for (k, &c) in cols.iter().enumerate() {
-                for r in 0..n {
-                    jf[r * nz + c] = fv[r].eps.0.as_ref().map_or(0.0, |e| e[k]);
-                }
-                for r in 0..np {
-                    jg[r * nz + c] = gv[r].eps.0.as_ref().map_or(0.0, |e| e[k]);
-                }
-            }
-            return NodeLin { f, jf, g, jg };
+            self.jacobian_by_vector(z, cols, &mut jf, &mut jg);
+        } else {
+            self.jacobian_by_columns(z, cols, &mut jf, &mut jg);
         }
-        let mut zd = [Dual64::from(0.0); MAX_DIM];
-        for (i, v) in z.iter().enumerate() {
-            zd[i] = Dual64::from(*v);
+        NodeLin { f, jf, g, jg }
+    }
+
+    /// ∂f/∂z and ∂g/∂z over `cols` (at most [`JACOBIAN_DUALS`]) by one evaluation.
+    fn jacobian_by_vector(&self, z: &[f64], cols: &[usize], jf: &mut [f64], jg: &mut [f64]) {
+        let (n, np) = (self.lay.n, self.n_path);
+        let nz = z.len();
+        let mut zv: Vec<JDual> = z.iter().map(|&v| JDual::from_re(v)).collect();
+        for (k, &c) in cols.iter().enumerate() {
+            zv[c] = zv[c].derivative(k);
         }
+        let mut fv = vec![JDual::from_re(0.0); n];
+        let mut gv = vec![JDual::from_re(0.0); np];
+        self.fs(&zv, &mut fv);
+        self.gs(&zv, &mut gv);
+        for (k, &c) in cols.iter().enumerate() {
+            for r in 0..n {
+                jf[r * nz + c] = fv[r].eps.0.as_ref().map_or(0.0, |e| e[k]);
+            }
+            for r in 0..np {
+                jg[r * nz + c] = gv[r].eps.0.as_ref().map_or(0.0, |e| e[k]);
+            }
+        }
+    }
+
+    /// ∂f/∂z and ∂g/∂z over `cols` by one dual evaluation per column.
+    fn jacobian_by_columns(&self, z: &[f64], cols: &[usize], jf: &mut [f64], jg: &mut [f64]) {
+        let (n, np) = (self.lay.n, self.n_path);
+        let nz = z.len();
+        let mut zd: Vec<Dual64> = z.iter().map(|&v| Dual64::from(v)).collect();
         let mut fd = [Dual64::from(0.0); MAX_DIM];
         let mut gd = [Dual64::from(0.0); MAX_PATH];
         for &c in cols {
             zd[c].eps = 1.0;
-            self.fs(&zd[..nz], &mut fd);
-            self.gs(&zd[..nz], &mut gd);
+            self.fs(&zd, &mut fd);
+            self.gs(&zd, &mut gd);
             zd[c].eps = 0.0;
             for r in 0..n {
                 jf[r * nz + c] = fd[r].eps;
@@ -198,7 +210,6 @@ impl<P: OcpProblem> Transcription<'_, P> {
                 jg[r * nz + c] = gd[r].eps;
             }
         }
-        NodeLin { f, jf, g, jg }
     }
 
     /// ∂²f/∂z_a∂z_b and ∂²g/∂z_a∂z_b at node values `z`, by one hyper-dual evaluation.
@@ -293,5 +304,45 @@ impl<P: OcpProblem> Transcription<'_, P> {
             h[tt * nb + p] = s;
         }
         h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::aircraft_leg::{AircraftLeg, article_legs, straight_line_guess};
+    use crate::transcription::{Mesh, Transcription};
+
+    /// The one-evaluation Jacobian (vector duals) equals the per-column one entry by entry,
+    /// over the probed columns, a subset of them and every column, at the first and a middle
+    /// node of the article's first leg with a dome.
+    #[test]
+    fn vector_and_per_column_jacobians_agree() {
+        let spec = article_legs().into_iter().next().expect("article legs");
+        let leg = AircraftLeg {
+            aircraft: spec.aircraft,
+            start: spec.start,
+            end: spec.end,
+            obstacles: spec.obstacles.clone(),
+            margin_m: 50.0,
+        };
+        let tr = Transcription::new(&leg, &Mesh::uniform(4, 5));
+        let guess = straight_line_guess(&spec.start, &spec.end, spec.end.course);
+        let z = tr.initial_point(&guess.to_guess(), guess.duration_s());
+        let nz = tr.lay.n + tr.lay.m;
+        let all: Vec<usize> = (0..nz).collect();
+        let some: Vec<usize> = tr.jac_cols.iter().cloned().step_by(2).collect();
+        for node in [0, tr.lay.nodes.len() / 2] {
+            let zn = tr.node_z(&z, node);
+            for cols in [&tr.jac_cols, &some, &all] {
+                let np = tr.n_path;
+                let (mut fa, mut ga) = (vec![0.0; tr.lay.n * nz], vec![0.0; np * nz]);
+                let (mut fb, mut gb) = (fa.clone(), ga.clone());
+                tr.jacobian_by_vector(zn, cols, &mut fa, &mut ga);
+                tr.jacobian_by_columns(zn, cols, &mut fb, &mut gb);
+                assert_eq!(fa, fb, "∂f/∂z at node {node} over {cols:?}");
+                assert_eq!(ga, gb, "∂g/∂z at node {node} over {cols:?}");
+                assert!(fa.iter().any(|v| *v != 0.0));
+            }
+        }
     }
 }

@@ -82,7 +82,8 @@ pub struct Transcription<'a, P: OcpProblem> {
     pub between: Vec<Vec<BetweenPoint>>,
     /// Which states, then controls, are bounded there (`OcpProblem::bounded_between_nodes`).
     pub between_vars: Vec<bool>,
-    /// Entries and rows of the last `constraint_rows`, to reserve the next one's at once.
+    /// Entries and rows of the last `constraint_rows`, to reserve the next one's at once
+    /// (a `Cell`: a transcription is not shared between threads).
     pub(crate) rows_size: std::cell::Cell<(usize, usize)>,
 }
 
