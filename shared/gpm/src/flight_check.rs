@@ -237,16 +237,16 @@ fn rk4_over<F: Fn(&[f64], &[f64], &mut [f64])>(
     let mut x = x0.to_vec();
     let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut xs = vec![0.0; n];
+    let along = |xs: &mut [f64], x: &[f64], k: &[f64], c: f64| {
+        for ((s, a), b) in xs.iter_mut().zip(x).zip(k) {
+            *s = a + c * b;
+        }
+    };
     let mut t = t0;
     for stop in stops {
         let steps = ((stop - t) / 0.01).ceil().max(1.0) as usize;
         let dt = (stop - t) / steps as f64;
         let u = h.at(0.5 * (t + stop));
-        let along = |xs: &mut [f64], x: &[f64], k: &[f64], c: f64| {
-            for ((s, a), b) in xs.iter_mut().zip(x).zip(k) {
-                *s = a + c * b;
-            }
-        };
         for _ in 0..steps {
             rhs(&x, u, &mut k1);
             along(&mut xs, &x, &k1, 0.5 * dt);

@@ -174,10 +174,7 @@ pub fn integrate<P: OcpProblem>(p: &P, sol: &GpmSolution, s: &IntegrationSetting
     for iv in &sol.intervals {
         let ctrl = |t: f64| -> Vec<f64> { iv.control_at(t) };
         x = dopri5(
-            |t, xs, dx| {
-                dx.fill(0.0);
-                p.dynamics(xs, &ctrl(t), dx)
-            },
+            |t, xs, dx| p.dynamics(xs, &ctrl(t), dx),
             iv.t0,
             iv.t1,
             &x,
