@@ -148,6 +148,14 @@ pub struct SolveStats {
     /// QPs re-solved with 100× Hessian regularisation after a numerical failure.
     pub regularised_retries: usize,
     pub line_search_failures: usize,
+    /// Second-order corrections the interior point's line search tried.
+    pub second_order_corrections: usize,
+    /// Interior-point iterations solved again with a larger shift after their line search
+    /// failed.
+    pub line_search_retries: usize,
+    /// Meshes the interior point did not solve from the start it was given, so that the
+    /// fallbacks of `LegOptions::solve_mesh` ran (a fixed duration first, then the SQP).
+    pub fallbacks: usize,
     /// Clarabel's interior-point iterations (SQP), or the interior-point method's KKT
     /// factorisations.
     pub ipm_iterations: usize,
@@ -176,6 +184,9 @@ impl SolveStats {
         self.elastic_qps += o.elastic_qps;
         self.regularised_retries += o.regularised_retries;
         self.line_search_failures += o.line_search_failures;
+        self.second_order_corrections += o.second_order_corrections;
+        self.line_search_retries += o.line_search_retries;
+        self.fallbacks += o.fallbacks;
         self.ipm_iterations += o.ipm_iterations;
         self.qp_rebuilds += o.qp_rebuilds;
         self.active_set_qps += o.active_set_qps;

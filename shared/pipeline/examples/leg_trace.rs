@@ -48,7 +48,9 @@ fn main() {
     }
     let ac = Aircraft::default();
     // CLASS:K — the random study's leg K of that class (seed 1, as `uavmp experiment random`).
-    if let Some((class, k)) = which.split_once(':') {
+    if !which.contains('>')
+        && let Some((class, k)) = which.split_once(':')
+    {
         let Ok(k) = k.parse::<usize>() else {
             eprintln!("{which}: K is not a number");
             std::process::exit(2);
@@ -86,19 +88,53 @@ fn main() {
         report(which, kind, &run.output());
         return;
     }
-    let leg: usize = which.parse().unwrap_or(0);
-    let m = parse_mission("paper", PAPER_MISSION_JSON).expect("embedded mission parses");
-    let edges = mission_graph(&m);
-    let a = assign(&m, &CostTable::new(&edges), 1.0, 1).expect("assignment");
-    let legs = legs_of(&m, &a);
-    let Some(&(uav, _, from, to)) = legs.get(leg) else {
-        eprintln!("leg {leg} is out of range 0..{}", legs.len());
-        std::process::exit(2);
-    };
-    let e = edges
+    // `--mission FILE`: a leg of that mission instead of the article's, named FROM>TO as
+    // `uavmp plan` prints them (e.g. target:11>target:26) or by its index.
+    let m = match args
         .iter()
-        .find(|e| e.spec.from == from && e.spec.to == to)
-        .expect("edge of the leg");
+        .position(|a| a == "--mission")
+        .and_then(|i| args.get(i + 1))
+    {
+        Some(f) => {
+            let text = std::fs::read_to_string(f).unwrap_or_else(|e| {
+                eprintln!("{f}: {e}");
+                std::process::exit(2)
+            });
+            parse_mission(f, &text).unwrap_or_else(|e| {
+                eprintln!("{f}: {e}");
+                std::process::exit(2)
+            })
+        }
+        None => parse_mission("paper", PAPER_MISSION_JSON).expect("embedded mission parses"),
+    };
+    let edges = mission_graph(&m);
+    let (label, e) = match which.split_once('>') {
+        // FROM>TO: that edge of the graph, whichever UAV the assignment gives it.
+        Some((f, t)) => {
+            let Some(e) = edges
+                .iter()
+                .find(|e| e.spec.from.to_string() == f && e.spec.to.to_string() == t)
+            else {
+                eprintln!("{which}: no such edge in the mission's graph");
+                std::process::exit(2);
+            };
+            (which.to_string(), e)
+        }
+        None => {
+            let leg: usize = which.parse().unwrap_or(0);
+            let a = assign(&m, &CostTable::new(&edges), 1.0, 1).expect("assignment");
+            let legs = legs_of(&m, &a);
+            let Some(&(uav, _, from, to)) = legs.get(leg) else {
+                eprintln!("leg {leg} is out of range 0..{}", legs.len());
+                std::process::exit(2);
+            };
+            let e = edges
+                .iter()
+                .find(|e| e.spec.from == from && e.spec.to == to)
+                .expect("edge of the leg");
+            (format!("UAV{uav} {from}→{to}"), e)
+        }
+    };
     let run = solve_leg_from(
         kind,
         &e.spec.from_state,
@@ -109,7 +145,7 @@ fn main() {
         &opts,
     )
     .expect("guess");
-    report(&format!("UAV{uav} {from}→{to}"), kind, &run.output());
+    report(&label, kind, &run.output());
 }
 
 fn report(leg: &str, kind: GuessKind, out: &LegOutput) {

@@ -76,12 +76,14 @@ fn seeded_hard_legs_that_failed_converge_to_the_peer_optimum() {
             "{name}: t_f {} vs IPOPT's {ipopt}",
             out.t_f_s
         );
-        // SHORT:9, DOME:8 and CLIMB:1 need the re-planned guess, the loop does not. CLIMB:1 is
-        // on the edge: from stage 1's turns it converged with 8 LG points per interval since
-        // the adaptive barrier (decision 0023), with 5 (decision 0027) it needs the wider turns.
+        // SHORT:9 and DOME:8 need the re-planned guess, the loop does not. CLIMB:1 is on the
+        // edge: from stage 1's turns it converged with 8 LG points per interval since the
+        // adaptive barrier (decision 0023), with 5 (decision 0027) it needed the wider turns,
+        // and since a failed line search is retried with a larger shift it converges from
+        // stage 1's turns again.
         assert_eq!(
             out.guess_turn_radius_m.is_some(),
-            matches!(kind, HardKind::Short | HardKind::NearDome | HardKind::Climb),
+            matches!(kind, HardKind::Short | HardKind::NearDome),
             "{name}: {:?}",
             out.guess_turn_radius_m
         );

@@ -116,6 +116,7 @@ impl LegOptions {
         if ipm.status.is_converged() {
             return ipm;
         }
+        ipm.stats.fallbacks += 1;
         // Feasibility first: at the guess's duration, then free from there. On short legs
         // with sharp turns the free t_f shrinks in the first iterations faster than the
         // trajectory becomes feasible and the line search stalls (docs/benchmarks.md

@@ -112,10 +112,6 @@ impl Kkt {
         nz
     }
 
-    /// Solves the full Newton system for `rhs` (n + m_eq + m_in) through the condensed one,
-    /// shifting W by δ_w (starting near the last shift that worked) until the inertia is
-    /// right; the solution and the δ_w used. None when no shift up to 1e20 gives the right
-    /// inertia.
     /// r1 + A_inᵀ Σ r3, r2: the condensed system's right-hand side.
     fn condensed_rhs(&self, p: &Newton, rhs: &[f64]) -> Vec<f64> {
         let (n, m_eq) = (self.n, self.m_eq);
@@ -160,21 +156,22 @@ impl Kkt {
 
     /// Solves the full Newton system for `rhs` (n + m_eq + m_in) through the condensed one,
     /// shifting W by δ_w (starting near the last shift that worked) until the inertia is
-    /// right; the solution and the δ_w used. None when no shift up to 1e20 gives the right
-    /// inertia.
+    /// right, and at least `dw_min`; the solution and the δ_w used. None when no shift up to
+    /// 1e20 gives the right inertia.
     pub(super) fn solve(
         &mut self,
         p: &Newton,
         rhs: &[f64],
         dw_last: f64,
+        dw_min: f64,
     ) -> Option<(Vec<f64>, f64)> {
         let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
         let rc = self.condensed_rhs(p, rhs);
         // After an iteration that needed a shift, start from a third of it rather than from
         // none: the Hessian's curvature changes slowly, and the unshifted factorisation
         // that would fail costs as much as the one that succeeds.
-        let (mut dw, mut dc) = if dw_last > 0.0 {
-            ((dw_last / 3.0).max(1e-20), 1e-8)
+        let (mut dw, mut dc) = if dw_last > 0.0 || dw_min > 0.0 {
+            ((dw_last / 3.0).max(dw_min).max(1e-20), 1e-8)
         } else {
             (0.0f64, 0.0f64)
         };

@@ -11,6 +11,7 @@
 //! (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then the SQP).
 
 mod kkt;
+mod line_search;
 mod step;
 
 use crate::problem::OcpProblem;
@@ -19,6 +20,7 @@ use crate::sqp::assembly::ConstraintRows;
 use crate::sqp::{Guess, SqpSettings, extract};
 use crate::transcription::{BETWEEN_PER_GAP, Mesh, NodeLin, Transcription};
 use kkt::Kkt;
+use line_search::{Acceptance, Search, barrier, tf_cap, theta};
 use std::time::Instant;
 
 /// Knobs of the interior-point method (the SQP's settings give the problem's: control
@@ -136,6 +138,10 @@ impl<P: OcpProblem> Transcription<'_, P> {
     }
 }
 
+/// The least shifts δ_w of W with which an iteration is solved again after its line search
+/// found no acceptable point, in turn (each at least 10× the last shift used).
+const RETRY_SHIFTS: [f64; 4] = [1e-2, 1.0, 1e2, 1e4];
+
 /// Solves the problem on the given mesh from the given guess by the interior-point method.
 pub fn solve_ipm<P: OcpProblem>(
     p: &P,
@@ -213,22 +219,8 @@ pub fn solve_ipm<P: OcpProblem>(
     let mut filter: Vec<(f64, f64)> = Vec::new();
     let mut kkt: Option<Kkt> = None;
     let mut delta_w_last = 0.0f64;
-    let theta = |c: &[f64], r: &[f64], sl: &[f64]| -> f64 {
-        c.iter().map(|x| x.abs()).sum::<f64>()
-            + r.iter().zip(sl).map(|(a, b)| (a - b).abs()).sum::<f64>()
-    };
-    let barrier = |f: f64, z: &[f64], sl: &[f64], mu: f64| -> f64 {
-        let mut phi = f - mu * sl.iter().map(|x| x.ln()).sum::<f64>();
-        for (v, b) in z.iter().zip(&bounds) {
-            if let Some(l) = b.lo {
-                phi -= mu * (v - l).ln();
-            }
-            if let Some(h) = b.hi {
-                phi -= mu * (h - v).ln();
-            }
-        }
-        phi
-    };
+    // Retries of this iteration with a larger shift after a failed line search.
+    let (mut retries, mut dw_min) = (0usize, 0.0f64);
     let c0: Vec<f64> = at.rows.b[..m_eq].iter().map(|x| -x).collect();
     let theta0 = theta(&c0, &at.rows.b[m_eq..], &sl);
     let theta_max = 1e4 * theta0.max(1.0);
@@ -329,13 +321,14 @@ pub fn solve_ipm<P: OcpProblem>(
         } else {
             step::Targets::uniform(mu, nvar, m_in)
         };
-        let Some((sol, dw)) = k.solve(&newton, &rhs_for(&first), delta_w_last) else {
+        let Some((sol, dw)) = k.solve(&newton, &rhs_for(&first), delta_w_last, dw_min) else {
             status = SolveStatus::SolverFailed {
                 reason: "the KKT matrix could not be factorised with the right inertia".into(),
             };
             break;
         };
         let mut d = pairs.direction(sol, &first);
+        let mut targets = first;
         if o.adaptive_mu {
             let target = mu_min.max(pairs.adaptive_mu(&d, primal.max(dual)));
             if target < mu {
@@ -356,10 +349,10 @@ pub fn solve_ipm<P: OcpProblem>(
             let corr = k.resolve(&newton, &rhs_for(&corr_t));
             let plain = plain.map(|x| pairs.direction(x, &plain_t));
             let corr = corr.map(|x| pairs.direction(x, &corr_t));
-            d = match (plain, corr) {
-                (Some(p), Some(c)) if reach(&c) > reach(&p) => c,
-                (Some(p), _) => p,
-                (None, Some(c)) => c,
+            (d, targets) = match (plain, corr) {
+                (Some(p), Some(c)) if reach(&c) > reach(&p) => (c, corr_t),
+                (Some(p), _) => (p, plain_t),
+                (None, Some(c)) => (c, corr_t),
                 (None, None) => {
                     status = SolveStatus::SolverFailed {
                         reason: "the Newton step is not finite".into(),
@@ -373,28 +366,13 @@ pub fn solve_ipm<P: OcpProblem>(
             stats.regularised_retries += 1;
         }
         delta_w_last = dw;
-        let (dz, dy, dl) = (
-            &d.sol[..nvar],
-            &d.sol[nvar..nvar + m_eq],
-            &d.sol[nvar + m_eq..],
-        );
-        let (ds, dzl, dzu) = (&d.ds, &d.dzl, &d.dzu);
-        // Fraction to the boundary; t_f moves by at most `SqpSettings::tf_trust` of itself
-        // per iteration (0.2, the SQP's trust bound): a first Newton step from a poor start
-        // can otherwise collapse it (seen on a 500-m turn-back: 85.6 s to 1.8 s in one step,
-        // and no acceptable step after; with 0.5 that leg converged in 3.0 s, with 0.2 in
-        // 0.21 s).
-        let t = lay.t;
-        let tf_cap = if dz[t] != 0.0 {
-            (s.tf_trust * z[t] / dz[t].abs()).min(1.0)
-        } else {
-            1.0
-        };
-        let (reach_p, alpha_dual) = pairs.reach(&d, (1.0 - mu).max(0.99));
-        let alpha_max = reach_p.min(tf_cap);
+        let (dz, ds) = (&d.sol[..nvar], &d.ds);
+        let tau = (1.0 - mu).max(0.99);
+        let (reach_p, alpha_dual) = pairs.reach(&d, tau);
+        let alpha_max = reach_p.min(tf_cap(&z, dz, lay.t, s.tf_trust));
         // Filter line search on (θ, φ_μ).
         let th = theta(&c, r_in, &sl);
-        let phi = barrier(at.f, &z, &sl, mu);
+        let phi = barrier(&bounds, at.f, &z, &sl, mu);
         let mut dphi: f64 = at.grad.iter().zip(dz).map(|(g, d)| g * d).sum::<f64>()
             - mu * ds.iter().zip(&sl).map(|(d, s)| d / s).sum::<f64>();
         for v in 0..nvar {
@@ -405,44 +383,62 @@ pub fn solve_ipm<P: OcpProblem>(
                 dphi += mu * dz[v] / (h - z[v]);
             }
         }
-        let a_dz = mul(&rows.a, dz, m_eq + m_in);
-        let mut alpha = alpha_max;
-        let mut accepted = None;
-        while alpha > 1e-12 {
-            let zt: Vec<f64> = z.iter().zip(dz).map(|(a, b)| a + alpha * b).collect();
-            let st: Vec<f64> = sl.iter().zip(ds).map(|(a, b)| a + alpha * b).collect();
-            let (ct, rt) = tr.ipm_trial_rows(&zt, &at, &a_dz, alpha);
-            let tht = theta(&ct, &rt, &st);
-            let phit = barrier(tr.objective(&zt), &zt, &st, mu);
-            let finite = tht.is_finite() && phit.is_finite();
-            let in_filter = filter.iter().any(|&(tf, pf)| tht >= tf && phit >= pf);
-            let switching =
-                th <= theta_min && dphi < 0.0 && alpha * (-dphi).powf(2.3) > th.powf(1.1);
-            let ok = finite
-                && tht <= theta_max
-                && !in_filter
-                && if switching {
-                    phit <= phi + 1e-4 * alpha * dphi
-                } else {
-                    tht <= (1.0 - 1e-5) * th || phit <= phi - 1e-5 * th
-                };
-            if ok {
-                if !switching || phit > phi + 1e-4 * alpha * dphi {
-                    filter.push(((1.0 - 1e-5) * th, phi - 1e-5 * th));
-                }
-                accepted = Some((zt, st));
-                break;
+        let test = Acceptance {
+            th,
+            phi,
+            dphi,
+            theta_min,
+            theta_max,
+        };
+        let search = Search {
+            at: &at,
+            bounds: &bounds,
+            pairs: &pairs,
+            c: &c,
+            r_in,
+            mu,
+            t: lay.t,
+            tf_trust: s.tf_trust,
+            tau,
+        };
+        let accepted = search.run(
+            &tr,
+            &d,
+            alpha_max,
+            &test,
+            &mut filter,
+            &mut stats,
+            |b_eq, r| {
+                let rhs = pairs.rhs(&minus_grad, b_eq, r, &targets);
+                k.resolve(&newton, &rhs)
+                    .map(|x| pairs.direction(x, &targets))
+            },
+        );
+        let Some(accepted) = accepted else {
+            // No acceptable point along the step: a step that large has left the region
+            // where the constraints' linearisation holds. Solve the iteration again with W
+            // shifted further, which shortens the step towards the least-norm correction of
+            // the constraints (IPOPT would start its restoration phase here).
+            if let Some(&m) = RETRY_SHIFTS.get(retries) {
+                retries += 1;
+                stats.line_search_retries += 1;
+                dw_min = m.max(10.0 * dw);
+                tracing::debug!(
+                    "ipm {:>3}: no acceptable step (violation {primal:.2e}); again with δw ≥ {dw_min:.1e}",
+                    stats.qps
+                );
+                continue;
             }
-            alpha *= 0.5;
-            stats.line_search_failures += usize::from(alpha <= 1e-12);
-        }
-        let Some((zt, st)) = accepted else {
             status = SolveStatus::SolverFailed {
                 reason: format!(
                     "the interior-point line search found no acceptable step (violation {primal:.2e}, μ {mu:.1e})"
                 ),
             };
             break;
+        };
+        let (alpha, alpha_dual, d) = match accepted.corrected {
+            Some((dc, ac, dual_c)) => (ac, dual_c, dc),
+            None => (accepted.alpha, alpha_dual, d),
         };
         tracing::debug!(
             "ipm {:>3}: μ {:.1e} violation {:.2e} dual {:.2e} compl {:.2e} α {:.2e}/{:.2e} (max {:.2e}) δw {:.1e} t_f {:.4}",
@@ -457,8 +453,11 @@ pub fn solve_ipm<P: OcpProblem>(
             dw,
             z[lay.t] * tr.ts
         );
-        z = zt;
-        sl = st;
+        let (dy, dl) = (&d.sol[nvar..nvar + m_eq], &d.sol[nvar + m_eq..]);
+        let (dzl, dzu) = (&d.dzl, &d.dzu);
+        (retries, dw_min) = (0, 0.0);
+        z = accepted.z;
+        sl = accepted.s;
         for (a, d) in y.iter_mut().zip(dy) {
             *a += alpha * d;
         }
