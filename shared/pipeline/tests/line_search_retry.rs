@@ -1,9 +1,9 @@
-//! A leg of the random study (BANO:14, seed 1, from CI) on whose main mesh the interior
-//! point's line search finds no acceptable point along a step that has left the region where
-//! the constraints' linearisation holds (violation 1.1·10⁻³, μ 1.3·10⁻⁵). Without the retry
-//! the fallbacks (a fixed duration, then the SQP) solved it in 96 iterations and 0.7 s.
-//! Solved again with a larger shift of the Hessian (decision 0023, "line search"), it
-//! converges by the interior point alone, to the SQP's optimum within 0.05 %.
+//! A leg of the random study (BANO:18, seed 1, from CI) whose main mesh the interior point
+//! once gave up on near its solution: the line search found no acceptable point along a
+//! step that had left the region where the constraints' linearisation holds, and the
+//! fallbacks (fixed duration, then the SQP) took 179 iterations and 4 s. Solved again with a
+//! larger shift of the Hessian (decision 0023, "line search"), it converges by the interior
+//! point alone, to the SQP's optimum within 0.05 %.
 
 use uavmp_gpm::LegOptions;
 use uavmp_model::Aircraft;
@@ -14,9 +14,9 @@ use uavmp_pipeline::legs::solve_leg_from;
 #[test]
 fn a_failed_line_search_is_retried_with_a_larger_shift_instead_of_falling_back() {
     let ac = Aircraft::default();
-    let leg = random_legs(LegClass::Bano, 15, 1, &ac)
+    let leg = random_legs(LegClass::Bano, 19, 1, &ac)
         .pop()
-        .expect("leg 14");
+        .expect("leg 18");
     let run = solve_leg_from(
         GuessKind::Ci,
         &leg.from,
@@ -32,8 +32,8 @@ fn a_failed_line_search_is_retried_with_a_larger_shift_instead_of_falling_back()
     assert_eq!(out.status, "converged", "{:?}", out.reason);
     assert_eq!(stats.fallbacks, 0, "{stats:?}");
     assert!(stats.line_search_retries >= 1, "{stats:?}");
-    // The SQP's t_f for this leg, when the interior point fell back to it.
-    let sqp = 125.500;
+    // The SQP's t_f for this leg before the retry existed (152.622604 s at 0d67cea).
+    let sqp = 152.622604;
     assert!(
         (out.t_f_s - sqp).abs() <= 5e-4 * sqp,
         "t_f {} vs {sqp}",

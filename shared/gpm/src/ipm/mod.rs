@@ -7,13 +7,11 @@
 //! predictor–corrector with the barrier it predicts (`step`) on top of Fiacco–McCormick
 //! barrier updates. One sparse LDLᵀ factorisation per iteration (`kkt`), on a pattern fixed for the
 //! whole solve so that the fill-reducing ordering is computed once. No restoration phase: a
-//! line search that fails is tried again with a larger shift of the Hessian
-//! (`line_search`), and when that fails too the solve ends as `SolverFailed` and the caller
-//! may try again (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then the SQP).
+//! line search that fails ends the solve as `SolverFailed`, and the caller may try again
+//! (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then the SQP).
 
 mod kkt;
 mod line_search;
-mod start;
 mod step;
 
 use crate::problem::OcpProblem;
@@ -21,6 +19,7 @@ use crate::solution::{GpmSolution, SolveStats, SolveStatus};
 use crate::sqp::assembly::ConstraintRows;
 use crate::sqp::{Guess, SqpSettings, extract};
 use crate::transcription::{BETWEEN_PER_GAP, Mesh, NodeLin, Transcription};
+use kkt::Kkt;
 use line_search::{Acceptance, Search, barrier, tf_cap, theta};
 use std::time::Instant;
 
@@ -179,7 +178,19 @@ pub fn solve_ipm<P: OcpProblem>(
             }
         })
         .collect();
-    start::push_inside(&mut z, &bounds);
+    // Strictly inside the bounds (IPOPT's bound push).
+    for (v, b) in z.iter_mut().zip(&bounds) {
+        let range = match (b.lo, b.hi) {
+            (Some(l), Some(h)) => h - l,
+            _ => f64::INFINITY,
+        };
+        if let Some(l) = b.lo {
+            *v = v.max(l + (1e-2 * l.abs().max(1.0)).min(1e-2 * range));
+        }
+        if let Some(h) = b.hi {
+            *v = v.min(h - (1e-2 * h.abs().max(1.0)).min(1e-2 * range));
+        }
+    }
     let mut stats = SolveStats {
         n_variables: nvar,
         ..Default::default()
@@ -206,13 +217,7 @@ pub fn solve_ipm<P: OcpProblem>(
     let mut mu = o.mu_init;
     let mu_min = o.tol / 10.0;
     let mut filter: Vec<(f64, f64)> = Vec::new();
-    // The equality multipliers start at their least-squares estimate (IPOPT's default):
-    // on the article's and 120 random legs 4.6 % fewer iterations than from zero, the same
-    // mean t_f (decision 0023, "line search").
-    let (mut kkt, ls) = start::least_squares_multipliers(&tr, &z, &at, &lam, &zl, &zu, np);
-    if let Some(ls) = ls {
-        y = ls;
-    }
+    let mut kkt: Option<Kkt> = None;
     let mut delta_w_last = 0.0f64;
     // Retries of this iteration with a larger shift after a failed line search.
     let (mut retries, mut dw_min) = (0usize, 0.0f64);
@@ -290,7 +295,7 @@ pub fn solve_ipm<P: OcpProblem>(
             })
             .collect();
         let inv_sigma: Vec<f64> = sl.iter().zip(&lam).map(|(s, l)| s / l).collect();
-        let k = &mut kkt;
+        let k = kkt.get_or_insert_with(|| Kkt::new(nvar, m_eq, m_in, &w, &rows.a));
         let pairs = step::Pairs {
             bounds: &bounds,
             z: &z,
@@ -477,7 +482,7 @@ pub fn solve_ipm<P: OcpProblem>(
         }
         at = tr.ipm_point(&z, between);
     }
-    stats.ipm_iterations = kkt.factorisations;
+    stats.ipm_iterations = kkt.as_ref().map_or(0, |k| k.factorisations);
     let res = tr.residuals(&z);
     stats.final_violation = res.theta_inf();
     stats.time_s = start.elapsed().as_secs_f64();
