@@ -4,7 +4,7 @@
 //! study, e.g. BAWO:75, or of a kind of the hard-leg study, e.g. LOOP:4 (its leg id is the
 //! kind's index × legs per kind + K); GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
 //! totals. `--coarse h` (after LEG GUESS) sets the coarse-start interval (s; 0: no coarse start),
-//! `--sqp` solves by the SQP alone,
+//! `--sqp` solves by the SQP alone, `--no-refine` leaves out the refinement re-solve,
 //! `RUST_LOG=uavmp_gpm=trace` also traces the warm-started active-set QPs.
 
 use uavmp_gpm::LegOptions;
@@ -38,6 +38,9 @@ fn main() {
     opts.sqp.verbose = true;
     if args.iter().any(|a| a == "--sqp") {
         opts.interior_point = None;
+    }
+    if args.iter().any(|a| a == "--no-refine") {
+        opts.refine_above_m = None;
     }
     if let Some(h) = args
         .iter()
