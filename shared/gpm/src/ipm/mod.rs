@@ -6,9 +6,11 @@
 //! diagonal shift, fraction-to-boundary rule, filter line search, Mehrotra's
 //! predictor–corrector with the barrier it predicts (`step`) on top of Fiacco–McCormick
 //! barrier updates. One sparse LDLᵀ factorisation per iteration (`kkt`), on a pattern fixed for the
-//! whole solve so that the fill-reducing ordering is computed once. No restoration phase: a
-//! line search that fails ends the solve as `SolverFailed`, and the caller may try again
-//! (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then the SQP).
+//! whole solve so that the fill-reducing ordering is computed once. No restoration phase: an
+//! iteration whose line search fails (`line_search`) is solved again with a larger shift of
+//! the Hessian (`RETRY_SHIFTS`); when that fails too the solve ends as `SolverFailed`, and the
+//! caller may try again (`aircraft_leg::LegOptions::solve_mesh`: at a fixed duration, then
+//! the SQP).
 
 mod kkt;
 mod line_search;
