@@ -79,8 +79,16 @@ impl Acceptance {
         ok.then_some(!switching || !armijo)
     }
 
-    fn filter_entry(&self) -> (f64, f64) {
-        ((1.0 - 1e-5) * self.th, self.phi - 1e-5 * self.th)
+    /// Whether the trial point is accepted; the current point goes into the filter when the
+    /// rule says so.
+    fn admit(&self, filter: &mut Vec<(f64, f64)>, alpha: f64, tht: f64, phit: f64) -> bool {
+        let Some(entry) = self.accepts(filter, alpha, tht, phit) else {
+            return false;
+        };
+        if entry {
+            filter.push(((1.0 - 1e-5) * self.th, self.phi - 1e-5 * self.th));
+        }
+        true
     }
 }
 
@@ -143,10 +151,7 @@ impl Search<'_> {
                 test.phi,
                 test.dphi
             );
-            if let Some(entry) = test.accepts(filter, alpha, tht, phit) {
-                if entry {
-                    filter.push(test.filter_entry());
-                }
+            if test.admit(filter, alpha, tht, phit) {
                 return Some(Accepted {
                     z: zt,
                     s: st,
@@ -214,10 +219,7 @@ impl Search<'_> {
             let (cc, rc) = tr.ipm_trial_rows(&zc, self.at, &a_dzc, ac);
             let thc = theta(&cc, &rc, &sc);
             let phic = barrier(self.bounds, tr.objective(&zc), &zc, &sc, self.mu);
-            if let Some(entry) = test.accepts(filter, alpha, thc, phic) {
-                if entry {
-                    filter.push(test.filter_entry());
-                }
+            if test.admit(filter, alpha, thc, phic) {
                 return Some(Accepted {
                     z: zc,
                     s: sc,
