@@ -142,7 +142,8 @@ impl SolveStatus {
 /// Counters and timings of one solve.
 #[derive(Debug, Clone, Default)]
 pub struct SolveStats {
-    /// QPs of the SQP, or iterations of the interior-point method.
+    /// QPs of the SQP, or iterations of the interior-point method (an iteration solved again
+    /// after its line search failed counts again, `line_search_retries`).
     pub qps: usize,
     pub elastic_qps: usize,
     /// QPs re-solved with 100× Hessian regularisation after a numerical failure.

@@ -1,9 +1,11 @@
-//! SQP trace of one leg from one initial guess, for profiling stage 3:
+//! The solver's trace of one leg from one initial guess, for profiling stage 3:
 //! `cargo run --release -p uavmp-pipeline --example leg_trace -- LEG GUESS` (LEG = 0..7, the
 //! article's legs in the order of `uavmp plan`, or CLASS:K, leg K of a class of the random
 //! study, e.g. BAWO:75, or of a kind of the hard-leg study, e.g. LOOP:4 (its leg id is the
-//! kind's index × legs per kind + K); GUESS = si|bi|vi|ci|cr). Prints the solver's per-QP trace and the
-//! totals. `--coarse h` (after LEG GUESS) sets the coarse-start interval (s; 0: no coarse start),
+//! kind's index × legs per kind + K); GUESS = si|bi|vi|ci|cr). With `--mission FILE` LEG is
+//! a leg of that mission: FROM>TO as `uavmp plan` names them (e.g. target:11>target:26, the
+//! graph's edge whichever UAV flies it) or an index into its assignment. Prints the solver's
+//! per-iteration trace and the totals. `--coarse h` (after LEG GUESS) sets the coarse-start interval (s; 0: no coarse start),
 //! `--sqp` solves by the SQP alone, `--no-refine` leaves out the refinement re-solve,
 //! `RUST_LOG=uavmp_gpm=trace` also traces the warm-started active-set QPs.
 
@@ -124,7 +126,10 @@ fn main() {
             (which.to_string(), e)
         }
         None => {
-            let leg: usize = which.parse().unwrap_or(0);
+            let Ok(leg) = which.parse::<usize>() else {
+                eprintln!("{which}: expected an index, FROM>TO or CLASS:K");
+                std::process::exit(2);
+            };
             let a = assign(&m, &CostTable::new(&edges), 1.0, 1).expect("assignment");
             let legs = legs_of(&m, &a);
             let Some(&(uav, _, from, to)) = legs.get(leg) else {

@@ -364,10 +364,15 @@ pub fn solve_ipm<P: OcpProblem>(
             };
         }
         stats.qp_time_s += t_qp.elapsed().as_secs_f64();
-        if dw > 0.0 {
-            stats.regularised_retries += 1;
+        // A retry's shift is not what the inertia needed: the next iteration starts from the
+        // shift before it (else its δ_w/3, 3·10³ after the last retry, damped the steps of
+        // some 20 iterations).
+        if dw_min == 0.0 {
+            if dw > 0.0 {
+                stats.regularised_retries += 1;
+            }
+            delta_w_last = dw;
         }
-        delta_w_last = dw;
         let (dz, ds) = (&d.sol[..nvar], &d.ds);
         let tau = (1.0 - mu).max(0.99);
         let (reach_p, alpha_dual) = pairs.reach(&d, tau);
