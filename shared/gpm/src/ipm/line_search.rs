@@ -254,3 +254,54 @@ struct Trial {
     s: Vec<f64>,
     theta: f64,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn test_at(th: f64, dphi: f64) -> Acceptance {
+        Acceptance {
+            th,
+            phi: 10.0,
+            dphi,
+            theta_min: 1e-4,
+            theta_max: 1e4,
+        }
+    }
+
+    #[test]
+    fn a_lower_violation_is_accepted_and_enters_the_filter() {
+        let t = test_at(1.0, 1.0);
+        let mut filter = Vec::new();
+        assert!(t.admit(&mut filter, 1.0, 0.5, 11.0));
+        assert_eq!(filter, vec![((1.0 - 1e-5) * 1.0, 10.0 - 1e-5)]);
+        // A point better than the current one but dominated by an entry of the filter (no
+        // better in θ nor in φ) is refused.
+        let mut filter = vec![(0.5, 9.0)];
+        assert!(!t.admit(&mut filter, 1.0, 0.6, 9.5));
+        assert!(t.admit(&mut filter, 1.0, 0.6, 8.9));
+        assert_eq!(filter.len(), 2);
+    }
+
+    #[test]
+    fn neither_lower_violation_nor_lower_barrier_is_refused() {
+        let t = test_at(1.0, 1.0);
+        let mut filter = Vec::new();
+        assert!(!t.admit(&mut filter, 1.0, 1.0, 10.0));
+        assert!(!t.admit(&mut filter, 1.0, f64::NAN, 9.0));
+        assert!(!t.admit(&mut filter, 1.0, 2e4, 0.0));
+        assert!(filter.is_empty());
+    }
+
+    #[test]
+    fn near_feasibility_a_descent_step_needs_armijo_and_adds_no_entry() {
+        // θ below θ_min and a descent direction: the switching condition holds, so the
+        // barrier must fall by Armijo's share of the slope.
+        let t = test_at(1e-6, -1.0);
+        let mut filter = Vec::new();
+        assert!(t.admit(&mut filter, 0.5, 2e-6, 10.0 - 0.5 * 1e-4 - 1e-9));
+        assert!(filter.is_empty());
+        // A decrease short of Armijo's is refused even though θ stayed small.
+        assert!(!t.admit(&mut filter, 0.5, 1e-7, 10.0 - 1e-6));
+    }
+}
