@@ -1,0 +1,296 @@
+//! The CasADi side of the peer bench: its venv, the legs as JSON for
+//! shared/experiments/peer/casadi_legs.py, and each solver's result checked by our flown check.
+
+use super::*;
+
+/// The CasADi release installed into the venv (its PyPI wheel ships the FATROP and IPOPT
+/// plugins; the bench checks both before it starts).
+pub(crate) const CASADI_VERSION: &str = "3.8.2";
+
+/// The venv's python with CasADi `CASADI_VERSION` whose FATROP and IPOPT plugins solve a
+/// tiny NLP; made on first use. `scratch`: the probe's working directory (FATROP's CasADi
+/// interface writes a file there).
+pub(crate) fn ensure_venv(target: &Path, scratch: &Path) -> Result<PathBuf, String> {
+    let venv = target.join("tmp").join("peer-venv");
+    let py = venv.join("bin").join("python");
+    let probe = format!(
+        "import casadi as ca\n\
+         assert ca.__version__ == '{CASADI_VERSION}', ca.__version__\n\
+         x = ca.SX.sym('x', 2)\n\
+         nlp = {{'x': x, 'f': (x[0] - 1)**2 + x[1]**2, 'g': x[0] + x[1]}}\n\
+         for s in ('fatrop', 'ipopt'):\n\
+         \x20   o = {{'print_time': False, s: {{'print_level': 0}}}}\n\
+         \x20   r = ca.nlpsol('s', s, nlp, o)(x0=[0, 0], lbg=0.5, ubg=0.5)\n\
+         \x20   assert abs(float(r['x'][0]) - 0.75) < 1e-6, (s, r['x'])\n"
+    );
+    let ok = |py: &Path| {
+        Command::new(py)
+            .args(["-c", &probe])
+            .current_dir(scratch)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if py.exists() && ok(&py) {
+        return Ok(py);
+    }
+    let python3 = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    if !Command::new(&python3)
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        return Err(format!("no {python3} on PATH"));
+    }
+    std::fs::create_dir_all(venv.parent().expect("tmp")).map_err(|e| e.to_string())?;
+    if !py.exists() {
+        eprintln!("peer: creating {}", venv.display());
+        let out = Command::new(&python3)
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(format!(
+                "{python3} -m venv failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ));
+        }
+    }
+    eprintln!(
+        "peer: pip install casadi=={CASADI_VERSION} into {}",
+        venv.display()
+    );
+    let out = Command::new(&py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--disable-pip-version-check",
+            "--quiet",
+            &format!("casadi=={CASADI_VERSION}"),
+        ])
+        .output()
+        .map_err(|e| format!("pip: {e}"))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(format!(
+            "pip install casadi=={CASADI_VERSION} failed: {}",
+            err.trim().lines().last().unwrap_or("")
+        ));
+    }
+    if !ok(&py) {
+        return Err(format!(
+            "casadi {CASADI_VERSION} installed but its fatrop or ipopt plugin does not solve a test NLP"
+        ));
+    }
+    Ok(py)
+}
+
+pub(crate) fn aircraft_json(ac: &Aircraft) -> Value {
+    json!({
+        "mass_kg": ac.mass_kg, "wing_area_m2": ac.wing_area_m2, "gravity_mps2": ac.gravity_mps2,
+        "cl0": ac.cl0, "cl_alpha": ac.cl_alpha, "cd0": ac.cd0, "k_induced": ac.k_induced,
+        "thrust_max_n": ac.thrust_max_n,
+    })
+}
+
+pub(crate) fn bound_json(lo: f64, hi: f64) -> Value {
+    let f = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    json!([f(lo), f(hi)])
+}
+
+/// The legs file casadi_legs.py reads.
+pub(crate) fn legs_json(legs: &[Leg], a: &Args, margin_m: f64) -> Value {
+    let legs: Vec<Value> = legs
+        .iter()
+        .map(|l| {
+            let p = problem(l, &l.starts[0], margin_m);
+            json!({
+                "name": l.name,
+                "class": l.class,
+                "aircraft": aircraft_json(&l.spec.aircraft),
+                "margin_m": margin_m,
+                "state_bounds": p.state_bounds().iter().map(|b| bound_json(b.lo, b.hi)).collect::<Vec<_>>(),
+                "control_bounds": p.control_bounds().iter().map(|b| bound_json(b.lo, b.hi)).collect::<Vec<_>>(),
+                "tf_bound": bound_json(p.tf_bound().lo, p.tf_bound().hi),
+                "guesses": l.starts.iter().map(|s| json!({
+                    "start": state_vector(&s.start),
+                    "end": state_vector(&s.end),
+                    "domes": s.domes.iter().map(|o| json!({
+                        "x_m": o.x_m, "y_m": o.y_m, "z_m": o.z_m, "radius_m": o.radius_m,
+                    })).collect::<Vec<_>>(),
+                    "t_s": s.guess.t_s,
+                    "states": s.guess.states,
+                    "controls": s.guess.controls.clone().unwrap_or_else(|| vec![[0.0, 0.0, 0.5]; s.guess.t_s.len()]),
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({
+        "settings": { "n": a.n, "rk4_steps": a.rk4_steps, "constr_tol": a.constr_tol },
+        "legs": legs,
+    })
+}
+
+/// Runs casadi_legs.py over the legs; after a crash of the process it starts again after
+/// the last leg written, that leg marked as lost. Returns one result row per leg (None
+/// where none came back) and the seconds the Python side took.
+pub(crate) fn run_python(
+    py: &Path,
+    legs_file: &Path,
+    results_file: &Path,
+    build: &Path,
+    n_legs: usize,
+) -> (Vec<Option<Value>>, f64) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("peer/casadi_legs.py");
+    let _ = std::fs::remove_file(results_file);
+    let t0 = Instant::now();
+    let mut rows: Vec<Option<Value>> = vec![None; n_legs];
+    let mut next = 0;
+    let mut attempts = 0;
+    while next < n_legs && attempts <= n_legs {
+        attempts += 1;
+        let status = Command::new(py)
+            .arg(&script)
+            .arg("--legs")
+            .arg(legs_file)
+            .arg("--out")
+            .arg(results_file)
+            .arg("--build")
+            .arg(build)
+            .arg("--start")
+            .arg(next.to_string())
+            // FATROP's CasADi interface writes a file into the working directory.
+            .current_dir(build)
+            .stdout(Stdio::inherit())
+            .stderr(Stdio::inherit())
+            .status();
+        let text = std::fs::read_to_string(results_file).unwrap_or_default();
+        for line in text.lines() {
+            if let Ok(v) = serde_json::from_str::<Value>(line)
+                && let Some(i) = v["index"].as_u64().map(|i| i as usize)
+                && i < n_legs
+            {
+                rows[i] = Some(v);
+            }
+        }
+        next = rows.iter().rposition(|r| r.is_some()).map_or(0, |i| i + 1);
+        match status {
+            Ok(s) if s.success() => break,
+            other => {
+                eprintln!("peer: casadi_legs.py ended with {other:?}; leg {next} lost");
+                if next < n_legs {
+                    rows[next] = Some(
+                        json!({ "index": next, "error": format!("python process ended: {other:?}") }),
+                    );
+                    next += 1;
+                }
+            }
+        }
+    }
+    (rows, t0.elapsed().as_secs_f64())
+}
+
+/// One CasADi solver's result on a leg: the better of its starts (converged first, then
+/// shorter t_f), times and iterations summed over the starts, and our flown check of it.
+pub(crate) struct Theirs {
+    pub(crate) ms: Option<f64>,
+    pub(crate) iterations: i64,
+    pub(crate) hessians: i64,
+    pub(crate) success: bool,
+    pub(crate) status: String,
+    pub(crate) t_f: Option<f64>,
+    pub(crate) nodes_ok: bool,
+    pub(crate) flyable: Option<bool>,
+    pub(crate) failures: Vec<String>,
+    pub(crate) end_error_m: Option<f64>,
+}
+
+pub(crate) fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs {
+    let mut t = Theirs {
+        ms: None,
+        iterations: 0,
+        hessians: 0,
+        success: false,
+        status: "missing".into(),
+        t_f: None,
+        nodes_ok: false,
+        flyable: None,
+        failures: vec![],
+        end_error_m: None,
+    };
+    let Some(row) = row else { return t };
+    if let Some(e) = row["error"].as_str() {
+        t.status = format!("error: {e}");
+        return t;
+    }
+    let Some(guesses) = row["guesses"].as_array() else {
+        return t;
+    };
+    let mut best: Option<(usize, &Value)> = None;
+    let mut ms = 0.0;
+    let mut any_ms = false;
+    for (gi, g) in guesses.iter().enumerate() {
+        let r = &g[solver];
+        if let Some(m) = r["ms"].as_f64() {
+            ms += m;
+            any_ms = true;
+        }
+        t.iterations += r["iterations"].as_i64().unwrap_or(0);
+        t.hessians += r["hessians"].as_i64().unwrap_or(0);
+        let key = |r: &Value| {
+            (
+                !r["success"].as_bool().unwrap_or(false),
+                r["t_f"].as_f64().unwrap_or(f64::INFINITY),
+            )
+        };
+        if best.is_none_or(|(_, b)| key(r) < key(b)) {
+            best = Some((gi, r));
+        }
+    }
+    t.ms = any_ms.then_some(ms);
+    let Some((gi, r)) = best else { return t };
+    t.success = r["success"].as_bool().unwrap_or(false);
+    t.status = r["status"].as_str().unwrap_or("?").to_string();
+    if let Some(e) = r["error"].as_str() {
+        t.status = format!("{}: {e}", t.status);
+    }
+    t.t_f = r["t_f"].as_f64();
+    t.nodes_ok = r["nodes_ok"].as_bool().unwrap_or(false);
+    if let (Some(tf), Some(a0), Some(u)) = (t.t_f, r["alpha0"].as_f64(), r["controls"].as_array()) {
+        let s = &leg.starts[gi];
+        let p = problem(leg, s, margin_m);
+        let n = u.len();
+        let mut us: Vec<Vec<f64>> = u
+            .iter()
+            .map(|c| {
+                c.as_array()
+                    .map(|c| c.iter().filter_map(Value::as_f64).collect())
+                    .unwrap_or_default()
+            })
+            .collect();
+        if n > 0 && tf.is_finite() && tf > 0.0 && us.iter().all(|c| c.len() == 3) {
+            us.push(us[n - 1].clone());
+            let t_s: Vec<f64> = (0..=n)
+                .map(|k| if k == n { tf } else { tf * k as f64 / n as f64 })
+                .collect();
+            let mut x0 = state_vector(&s.start).to_vec();
+            x0[uavmp_gpm::aircraft_leg::ALPHA] = a0;
+            let v = verify_flight(
+                &p,
+                ControlHistory { t_s, u: us },
+                &x0,
+                &leg.spec.obstacles,
+                &IntegrationSettings::default(),
+            );
+            t.flyable = Some(v.flyable());
+            t.end_error_m = Some(v.end_position_error_m);
+            t.failures = v.failures;
+        }
+    }
+    t
+}
