@@ -365,8 +365,7 @@ pub fn solve_ipm<P: OcpProblem>(
         }
         stats.qp_time_s += t_qp.elapsed().as_secs_f64();
         // A retry's shift is not what the inertia needed: the next iteration starts from the
-        // shift before it (else its δ_w/3, 3·10³ after the last retry, damped the steps of
-        // some 20 iterations).
+        // shift before it, not from a third of the retry's (up to 3·10³ after the last one).
         if dw_min == 0.0 {
             if dw > 0.0 {
                 stats.regularised_retries += 1;
