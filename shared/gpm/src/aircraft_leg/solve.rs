@@ -120,26 +120,28 @@ impl LegOptions {
         // Feasibility first: at the guess's duration, then free from there. On short legs
         // with sharp turns the free t_f shrinks in the first iterations faster than the
         // trajectory becomes feasible and the line search stalls (docs/benchmarks.md
-        // "Hard legs").
-        let fixed = crate::problem::FixedDuration {
-            problem: leg,
-            t_f: guess.t[guess.t.len() - 1] - guess.t[0],
-        };
-        let feasible = crate::ipm::solve_ipm(&fixed, mesh, guess, s, o);
-        tracing::debug!(
-            "interior point did not converge ({:?}); at the guess's duration t_f = {:.2} s: {:?}",
-            ipm.status,
-            fixed.t_f,
-            feasible.status
-        );
-        ipm.stats.absorb(&feasible.stats);
-        if feasible.status.is_converged() {
-            let mut free = crate::ipm::solve_ipm(leg, mesh, &own_guess(&feasible), s, o);
-            free.stats.absorb(&ipm.stats);
-            if free.status.is_converged() {
-                return free;
+        // "Hard legs"). A solve that ran out of iterations did not stall: the SQP next.
+        if matches!(ipm.status, SolveStatus::SolverFailed { .. }) {
+            let fixed = crate::problem::FixedDuration {
+                problem: leg,
+                t_f: guess.t[guess.t.len() - 1] - guess.t[0],
+            };
+            let feasible = crate::ipm::solve_ipm(&fixed, mesh, guess, s, o);
+            tracing::debug!(
+                "interior point did not converge ({:?}); at the guess's duration t_f = {:.2} s: {:?}",
+                ipm.status,
+                fixed.t_f,
+                feasible.status
+            );
+            ipm.stats.absorb(&feasible.stats);
+            if feasible.status.is_converged() {
+                let mut free = crate::ipm::solve_ipm(leg, mesh, &own_guess(&feasible), s, o);
+                free.stats.absorb(&ipm.stats);
+                if free.status.is_converged() {
+                    return free;
+                }
+                ipm = free;
             }
-            ipm = free;
         }
         tracing::debug!(
             "interior point did not converge ({:?}); SQP instead",
