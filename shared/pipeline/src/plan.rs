@@ -305,7 +305,9 @@ pub fn solve_planned_leg(
 
 /// Solves `legs` on rayon's pool; the results in `legs`' order, `progress(done, total)` as
 /// they finish. (Longest legs first was measured: no gain over rayon's work stealing, 21.3 /
-/// 22.0 s against 23.2 / 21.3 s on the 7 × 34 mission.)
+/// 22.0 s against 23.2 / 21.3 s on the 7 × 34 mission; again as list scheduling, each thread
+/// taking the longest leg left, on 2026-12-17: 11.0 / 11.2 s against 11.1 / 11.1 s there,
+/// and a median of 0.807 against 0.812 s over 10 runs on the article's mission.)
 pub fn solve_legs(
     m: &Mission,
     legs: &[PlannedLeg],
