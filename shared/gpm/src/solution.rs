@@ -155,7 +155,8 @@ pub struct SolveStats {
     /// failed.
     pub line_search_retries: usize,
     /// Meshes the interior point did not solve from the start it was given, so that the
-    /// fallbacks of `LegOptions::solve_mesh` ran (a fixed duration first, then the SQP).
+    /// fallbacks of `LegOptions::solve_mesh` ran (a fixed duration first when its line search
+    /// had stalled, then the SQP).
     pub fallbacks: usize,
     /// Clarabel's interior-point iterations (SQP), or the interior-point method's KKT
     /// factorisations.
