@@ -108,13 +108,14 @@ pub(super) struct Search<'a> {
     pub tau: f64,
 }
 
-/// The point a search accepted, and the step it took when that was a second-order
-/// correction (its direction and primal and dual step lengths) rather than the step given.
+/// The point a search accepted, the primal step length that reached it, and the direction
+/// with its dual step length when that was a second-order correction rather than the step
+/// given.
 pub(super) struct Accepted {
     pub z: Vec<f64>,
     pub s: Vec<f64>,
     pub alpha: f64,
-    pub corrected: Option<(Direction, f64, f64)>,
+    pub corrected: Option<(Direction, f64)>,
 }
 
 impl Search<'_> {
@@ -224,7 +225,7 @@ impl Search<'_> {
                     z: zc,
                     s: sc,
                     alpha: ac,
-                    corrected: Some((dc, ac, reach_dual)),
+                    corrected: Some((dc, reach_dual)),
                 });
             }
             if !(thc <= SOC_KAPPA * last.theta) {

@@ -223,6 +223,7 @@ pub fn solve_ipm<P: OcpProblem>(
     let mut delta_w_last = 0.0f64;
     // Retries of this iteration with a larger shift after a failed line search.
     let (mut retries, mut dw_min) = (0usize, 0.0f64);
+    let mut retried_w = None;
     let c0: Vec<f64> = at.rows.b[..m_eq].iter().map(|x| -x).collect();
     let theta0 = theta(&c0, &at.rows.b[m_eq..], &sl);
     let theta_max = 1e4 * theta0.max(1.0);
@@ -285,11 +286,14 @@ pub fn solve_ipm<P: OcpProblem>(
             filter.clear();
         }
         // The Newton system.
-        let mut zp = vec![0.0; lay.nodes.len() * np];
-        for (k, &gi) in rows.path_rows.iter().enumerate() {
-            zp[gi] = lam[k];
-        }
-        let w = tr.lagrangian_hessian(&z, &y, &zp, &at.lins, None, 0.0);
+        // A retried iteration is at the same point with the same multipliers: its W too.
+        let w = retried_w.take().unwrap_or_else(|| {
+            let mut zp = vec![0.0; lay.nodes.len() * np];
+            for (k, &gi) in rows.path_rows.iter().enumerate() {
+                zp[gi] = lam[k];
+            }
+            tr.lagrangian_hessian(&z, &y, &zp, &at.lins, None, 0.0)
+        });
         let sigma_z: Vec<f64> = (0..nvar)
             .map(|v| {
                 let b = bounds[v];
@@ -433,6 +437,7 @@ pub fn solve_ipm<P: OcpProblem>(
                     "ipm {:>3}: no acceptable step (violation {primal:.2e}); again with δw ≥ {dw_min:.1e}",
                     stats.qps
                 );
+                retried_w = Some(w);
                 continue;
             }
             status = SolveStatus::SolverFailed {
@@ -442,9 +447,10 @@ pub fn solve_ipm<P: OcpProblem>(
             };
             break;
         };
-        let (alpha, alpha_dual, d) = match accepted.corrected {
-            Some((dc, ac, dual_c)) => (ac, dual_c, dc),
-            None => (accepted.alpha, alpha_dual, d),
+        let alpha = accepted.alpha;
+        let (alpha_dual, d) = match accepted.corrected {
+            Some((dc, dual_c)) => (dual_c, dc),
+            None => (alpha_dual, d),
         };
         tracing::debug!(
             "ipm {:>3}: μ {:.1e} violation {:.2e} dual {:.2e} compl {:.2e} α {:.2e}/{:.2e} (max {:.2e}) δw {:.1e} t_f {:.4}",
