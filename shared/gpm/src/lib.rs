@@ -15,6 +15,7 @@ pub mod lg;
 pub mod problem;
 pub mod solution;
 pub mod sqp;
+mod supernodal;
 pub mod transcription;
 pub mod verify;
 

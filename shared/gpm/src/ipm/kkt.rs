@@ -9,8 +9,7 @@
 //! grows (and δ_c appears) until it is, as in IPOPT.
 
 use crate::sqp::qp::{Pattern, Triplets};
-use clarabel::algebra::CscMatrix;
-use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+use crate::supernodal::Supernodal;
 
 /// One iteration's parts of the Newton system: the Lagrangian's Hessian W (upper triangle),
 /// the constraint rows A (equality rows first; its triplets in the same order every
@@ -29,9 +28,7 @@ pub(super) struct Kkt {
     /// Per inequality row, the indices of its entries in A's triplets.
     in_rows: Vec<Vec<usize>>,
     pattern: Pattern,
-    factor: Option<QDLDLFactorisation<f64>>,
-    /// Every slot of the matrix's nonzeros, for `update_values`.
-    slots: Vec<usize>,
+    factor: Option<Supernodal>,
     /// Numerical factorisations so far.
     pub(super) factorisations: usize,
 }
@@ -51,7 +48,6 @@ impl Kkt {
             in_rows,
             pattern: Pattern::new(&Triplets::default(), 0),
             factor: None,
-            slots: Vec::new(),
             factorisations: 0,
         };
         let parts = Newton {
@@ -63,7 +59,6 @@ impl Kkt {
         let mut t = Triplets::default();
         kkt.entries(&parts, 0.0, 0.0, |r, c, v| t.push(r, c, v));
         kkt.pattern = Pattern::new(&t, n + m_eq);
-        kkt.slots = (0..kkt.pattern.rowval.len()).collect();
         kkt
     }
 
@@ -103,7 +98,7 @@ impl Kkt {
     /// iteration: building one was about a quarter of the instructions in a profile).
     fn values(&self, p: &Newton, dw: f64, dc: f64) -> Vec<f64> {
         let slot = &self.pattern.slot;
-        let mut nz = vec![0.0; self.slots.len()];
+        let mut nz = vec![0.0; self.pattern.rowval.len()];
         let mut t = 0;
         self.entries(p, dw, dc, |_, _, v| {
             nz[slot[t]] += v;
@@ -148,7 +143,7 @@ impl Kkt {
     /// `solve` made (the same `p`); None when it has none or the solution is not finite.
     pub(super) fn resolve(&mut self, p: &Newton, rhs: &[f64]) -> Option<Vec<f64>> {
         let mut x = self.condensed_rhs(p, rhs);
-        self.factor.as_mut()?.solve(&mut x);
+        self.factor.as_ref()?.solve(&mut x);
         x.iter()
             .all(|v| v.is_finite())
             .then(|| self.expand(p, rhs, x))
@@ -178,50 +173,19 @@ impl Kkt {
         loop {
             self.factorisations += 1;
             let nz = self.values(p, dw, dc);
-            let ok = match self.factor.as_mut() {
-                Some(f) => {
-                    f.update_values(&self.slots, &nz);
-                    f.refactor().is_ok()
-                }
-                None => {
-                    let settings = QDLDLSettingsBuilder::default()
-                        .regularize_enable(false)
-                        .build()
-                        .expect("valid QDLDL settings");
-                    let dim = n + m_eq;
-                    let csc = CscMatrix::new(
-                        dim,
-                        dim,
-                        self.pattern.colptr.clone(),
-                        self.pattern.rowval.clone(),
-                        nz,
-                    );
-                    match QDLDLFactorisation::new(&csc, Some(settings)) {
-                        Ok(f) => {
-                            // Multiply–adds of one numerical factorisation: column j of
-                            // L with c entries updates c(c+1)/2 entries of the rest.
-                            let flops: usize =
-                                f.L.colptr
-                                    .windows(2)
-                                    .map(|w| (w[1] - w[0]) * (w[1] - w[0] + 1) / 2)
-                                    .sum();
-                            tracing::debug!(
-                                "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {} in L, {flops} multiply-adds per factorisation",
-                                f.nnzA(),
-                                f.nnzL()
-                            );
-                            self.factor = Some(f);
-                            true
-                        }
-                        Err(_) => false,
-                    }
-                }
-            };
-            if ok
-                && let Some(f) = self.factor.as_mut()
-                && f.positive_inertia() == n
-                && f.D.iter().all(|d| d.is_finite() && *d != 0.0)
-            {
+            if self.factor.is_none() {
+                let dim = n + m_eq;
+                let pattern = &self.pattern;
+                let f = Supernodal::new(dim, &pattern.colptr, &pattern.rowval)?;
+                let (supernodes, nnz_l, macs) = f.sizes();
+                tracing::debug!(
+                    "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {nnz_l} in L in {supernodes} supernodes, {macs} multiply-adds per factorisation",
+                    pattern.rowval.len()
+                );
+                self.factor = Some(f);
+            }
+            let f = self.factor.as_mut()?;
+            if f.factor(&nz, n).is_ok() {
                 let mut x = rc.clone();
                 f.solve(&mut x);
                 if x.iter().all(|v| v.is_finite()) {
