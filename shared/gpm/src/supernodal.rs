@@ -33,8 +33,6 @@ pub(crate) struct Supernodal {
     perm: Vec<usize>,
     /// First column of each supernode, and n at the end.
     first: Vec<usize>,
-    /// Supernode of each (permuted) column.
-    snode: Vec<usize>,
     /// Each supernode's rows: its own columns, then the rows below them (ascending).
     rows_ptr: Vec<usize>,
     rows: Vec<usize>,
@@ -44,13 +42,24 @@ pub(crate) struct Supernodal {
     /// Where each stored entry of the input's upper triangle goes in `val`.
     slot: Vec<usize>,
     d: Vec<f64>,
-    /// Workspace: the current supernode's local row of each row, an update's block, and the
-    /// lists of supernodes waiting to update a later one.
-    map: Vec<usize>,
+    /// The updates of each supernode by earlier ones, in the order they are applied.
+    updates_ptr: Vec<usize>,
+    updates: Vec<Update>,
+    /// For each update, the target's local row of each of the source's rows it reaches.
+    local: Vec<u32>,
+    /// An update's column and its columns' scalars (workspace).
     tmp: Vec<f64>,
-    head: Vec<usize>,
-    link: Vec<usize>,
-    next_row: Vec<usize>,
+    scales: Vec<f64>,
+}
+
+/// Supernode `source` updates a later one on its rows from position `p` on, of which those
+/// before `q` are the target's columns; `local` is where their target rows start.
+#[derive(Debug, Clone, Copy)]
+struct Update {
+    source: usize,
+    p: usize,
+    q: usize,
+    local: usize,
 }
 
 impl Supernodal {
@@ -138,10 +147,10 @@ impl Supernodal {
                 slot.push(val_ptr[s] + (j - first[s]) * srows.len() + local);
             }
         }
+        let (updates_ptr, updates, local) = schedule(&first, &snode, &rows_ptr, &rows);
         Some(Supernodal {
             n: dim,
             perm: f.perm.clone(),
-            snode,
             rows_ptr,
             rows,
             val: vec![0.0; val_ptr[ns]],
@@ -149,11 +158,11 @@ impl Supernodal {
             first,
             slot,
             d: vec![0.0; dim],
-            map: vec![0; dim],
+            updates_ptr,
+            updates,
+            local,
             tmp: Vec::new(),
-            head: vec![NONE; ns],
-            link: vec![NONE; ns],
-            next_row: vec![0; ns],
+            scales: Vec::new(),
         })
     }
 
@@ -189,27 +198,27 @@ impl Supernodal {
             self.val[s] += v;
         }
         let ns = self.first.len() - 1;
-        self.head.fill(NONE);
         let (mut pos, mut neg) = (0usize, 0usize);
         let negative = self.n - positive;
         for s in 0..ns {
             let (c0, c1) = (self.first[s], self.first[s + 1]);
             let (r0, r1) = (self.rows_ptr[s], self.rows_ptr[s + 1]);
-            for (local, &r) in self.rows[r0..r1].iter().enumerate() {
-                self.map[r] = local;
+            for u in self.updates_ptr[s]..self.updates_ptr[s + 1] {
+                self.update(s, self.updates[u]);
             }
-            let mut k = self.head[s];
-            while k != NONE {
-                let next = self.link[k];
-                self.update(s, k);
-                k = next;
-            }
-            self.head[s] = NONE;
             let w = c1 - c0;
             let len = r1 - r0;
             let block = &mut self.val[self.val_ptr[s]..self.val_ptr[s + 1]];
+            // The supernode's own columns, left-looking: column j less its earlier
+            // columns' products, then its pivot and its scaling.
             for j in 0..w {
-                let dj = block[j * len + j];
+                let (done, rest) = block.split_at_mut(j * len);
+                let col = &mut rest[j..len];
+                self.scales.clear();
+                self.scales
+                    .extend((0..j).map(|i| -done[i * len + j] * self.d[c0 + i]));
+                add_columns(col, done, len, j, &self.scales);
+                let dj = col[0];
                 if !dj.is_finite() || dj == 0.0 {
                     return Err(FactorError::Pivot);
                 }
@@ -222,106 +231,55 @@ impl Supernodal {
                     return Err(FactorError::Inertia);
                 }
                 self.d[c0 + j] = dj;
-                let (done, rest) = block.split_at_mut((j + 1) * len);
-                let col = &mut done[j * len..];
-                for jj in j + 1..w {
-                    let s = col[jj] / dj;
-                    let target = &mut rest[(jj - j - 1) * len..(jj - j) * len];
-                    for (t, &l) in target[jj..].iter_mut().zip(&col[jj..]) {
-                        *t -= l * s;
-                    }
-                }
                 let inv = 1.0 / dj;
-                for l in &mut col[j + 1..] {
+                for l in &mut col[1..] {
                     *l *= inv;
                 }
-            }
-            if len > w {
-                let t = self.snode[self.rows[r0 + w]];
-                self.next_row[s] = w;
-                self.link[s] = self.head[t];
-                self.head[t] = s;
             }
         }
         Ok(())
     }
 
     /// Subtracts from supernode `s`'s block the update L_K D_K L_Kᵀ of the finished
-    /// supernode `k` on the rows and columns they share, then files `k` under the next
-    /// supernode its rows reach.
-    fn update(&mut self, s: usize, k: usize) {
-        let c1 = self.first[s + 1];
-        let (kr0, kr1) = (self.rows_ptr[k], self.rows_ptr[k + 1]);
-        let krows = &self.rows[kr0..kr1];
-        let p = self.next_row[k];
-        let mut q = p;
-        while q < krows.len() && krows[q] < c1 {
-            q += 1;
-        }
-        let (klen, kw) = (kr1 - kr0, self.first[k + 1] - self.first[k]);
-        let m = klen - p;
-        let ncols = q - p;
-        let (c0, len) = (self.first[s], self.rows_ptr[s + 1] - self.rows_ptr[s]);
+    /// supernode K on the rows and columns they share.
+    fn update(&mut self, s: usize, u: Update) {
+        let k = u.source;
+        let (klen, kw) = (
+            self.rows_ptr[k + 1] - self.rows_ptr[k],
+            self.first[k + 1] - self.first[k],
+        );
+        let (p, m, ncols) = (u.p, klen - u.p, u.q - u.p);
+        let len = self.rows_ptr[s + 1] - self.rows_ptr[s];
         let kd = &self.d[self.first[k]..self.first[k + 1]];
-        let (kval, sval) = if self.val_ptr[k] < self.val_ptr[s] {
-            let (a, b) = self.val.split_at_mut(self.val_ptr[s]);
-            (&a[self.val_ptr[k]..self.val_ptr[k + 1]], b)
-        } else {
-            unreachable!("a supernode is updated only by earlier ones")
-        };
-        let sblock = &mut sval[..self.val_ptr[s + 1] - self.val_ptr[s]];
-        let map = &self.map;
+        let (before, after) = self.val.split_at_mut(self.val_ptr[s]);
+        let kval = &before[self.val_ptr[k]..self.val_ptr[k + 1]];
+        let sblock = &mut after[..self.val_ptr[s + 1] - self.val_ptr[s]];
+        let local = &self.local[u.local..u.local + m];
         // Column by column of the update: Σ_j L_K[·, j] d_j L_K[c, j] accumulated in `tmp`
         // (four columns of K per pass), then subtracted from the target's column.
-        self.tmp.resize(m, 0.0);
         for c in 0..ncols {
             let n_c = m - c;
-            let t = &mut self.tmp[..n_c];
-            let col = |j: usize| &kval[j * klen + p + c..(j + 1) * klen];
-            let (col0, s0) = (col(0), kval[p + c] * kd[0]);
-            for (t, &l) in t.iter_mut().zip(col0) {
-                *t = l * s0;
-            }
-            let mut j = 1;
-            while j + 4 <= kw {
-                let (a, b, e, f) = (col(j), col(j + 1), col(j + 2), col(j + 3));
-                let s = [
-                    a[0] * kd[j],
-                    b[0] * kd[j + 1],
-                    e[0] * kd[j + 2],
-                    f[0] * kd[j + 3],
-                ];
-                for ((((t, &a), &b), &e), &f) in t.iter_mut().zip(a).zip(b).zip(e).zip(f) {
-                    *t += a * s[0] + b * s[1] + e * s[2] + f * s[3];
-                }
-                j += 4;
-            }
-            for j in j..kw {
-                let a = col(j);
-                let s = a[0] * kd[j];
-                for (t, &a) in t.iter_mut().zip(a) {
-                    *t += a * s;
-                }
-            }
-            let target = &mut sblock[(krows[p + c] - c0) * len..(krows[p + c] - c0 + 1) * len];
-            let rows = &krows[p + c..];
-            let (lo, hi) = (map[rows[0]], map[rows[n_c - 1]]);
+            self.tmp.clear();
+            self.tmp.resize(n_c, 0.0);
+            let t = &mut self.tmp[..];
+            self.scales.clear();
+            self.scales
+                .extend((0..kw).map(|j| kval[j * klen + p + c] * kd[j]));
+            add_columns(t, kval, klen, p + c, &self.scales);
+            let rows = &local[c..];
+            let tc = rows[0] as usize;
+            let target = &mut sblock[tc * len..(tc + 1) * len];
+            let (lo, hi) = (rows[0] as usize, rows[n_c - 1] as usize);
             if hi - lo + 1 == n_c {
                 // The rows are consecutive in the target too (the banded parts).
                 for (x, &u) in target[lo..=hi].iter_mut().zip(t.iter()) {
                     *x -= u;
                 }
             } else {
-                for (r, &u) in rows.iter().zip(t.iter()) {
-                    target[map[*r]] -= u;
+                for (&r, &u) in rows.iter().zip(t.iter()) {
+                    target[r as usize] -= u;
                 }
             }
-        }
-        if q < krows.len() {
-            let t = self.snode[krows[q]];
-            self.next_row[k] = q;
-            self.link[k] = self.head[t];
-            self.head[t] = k;
         }
     }
 
@@ -329,43 +287,147 @@ impl Supernodal {
     pub(crate) fn solve(&self, b: &mut [f64]) {
         let mut x: Vec<f64> = self.perm.iter().map(|&p| b[p]).collect();
         let ns = self.first.len() - 1;
+        // The rows below a supernode's columns, gathered or accumulated contiguously.
+        let mut below = Vec::new();
         for s in 0..ns {
-            let (c0, w) = (self.first[s], self.first[s + 1] - self.first[s]);
-            let rows = &self.rows[self.rows_ptr[s]..self.rows_ptr[s + 1]];
+            let (c0, w, rows, block) = self.supernode(s);
             let len = rows.len();
-            let block = &self.val[self.val_ptr[s]..self.val_ptr[s + 1]];
+            below.clear();
+            below.resize(len - w, 0.0);
             for j in 0..w {
                 let xj = x[c0 + j];
-                if xj != 0.0 {
-                    let col = &block[j * len..(j + 1) * len];
-                    for (&r, &l) in rows[j + 1..].iter().zip(&col[j + 1..]) {
-                        x[r] -= l * xj;
-                    }
+                let col = &block[j * len..(j + 1) * len];
+                for (x, &l) in x[c0 + j + 1..c0 + w].iter_mut().zip(&col[j + 1..w]) {
+                    *x -= l * xj;
                 }
+                for (y, &l) in below.iter_mut().zip(&col[w..]) {
+                    *y += l * xj;
+                }
+            }
+            for (&r, &y) in rows[w..].iter().zip(&below) {
+                x[r] -= y;
             }
         }
         for (x, d) in x.iter_mut().zip(&self.d) {
             *x /= d;
         }
         for s in (0..ns).rev() {
-            let (c0, w) = (self.first[s], self.first[s + 1] - self.first[s]);
-            let rows = &self.rows[self.rows_ptr[s]..self.rows_ptr[s + 1]];
+            let (c0, w, rows, block) = self.supernode(s);
             let len = rows.len();
-            let block = &self.val[self.val_ptr[s]..self.val_ptr[s + 1]];
+            below.clear();
+            below.extend(rows[w..].iter().map(|&r| x[r]));
             for j in (0..w).rev() {
                 let col = &block[j * len..(j + 1) * len];
-                let dot: f64 = rows[j + 1..]
-                    .iter()
-                    .zip(&col[j + 1..])
-                    .map(|(&r, &l)| l * x[r])
-                    .sum();
-                x[c0 + j] -= dot;
+                let own = dot(&x[c0 + j + 1..c0 + w], &col[j + 1..w]);
+                x[c0 + j] -= own + dot(&below, &col[w..]);
             }
         }
         for (k, &p) in self.perm.iter().enumerate() {
             b[p] = x[k];
         }
     }
+
+    /// Supernode `s`'s first column, width, rows and block.
+    fn supernode(&self, s: usize) -> (usize, usize, &[usize], &[f64]) {
+        (
+            self.first[s],
+            self.first[s + 1] - self.first[s],
+            &self.rows[self.rows_ptr[s]..self.rows_ptr[s + 1]],
+            &self.val[self.val_ptr[s]..self.val_ptr[s + 1]],
+        )
+    }
+}
+
+/// t += Σ_j s_j · block[j·stride + offset ..][..t.len()]: columns of a column-major block
+/// times scalars, four columns per pass over t.
+fn add_columns(t: &mut [f64], block: &[f64], stride: usize, offset: usize, s: &[f64]) {
+    let n = t.len();
+    let col = |j: usize| &block[j * stride + offset..j * stride + offset + n];
+    let mut j = 0;
+    while j + 4 <= s.len() {
+        let (a, b, c, d) = (col(j), col(j + 1), col(j + 2), col(j + 3));
+        let (sa, sb, sc, sd) = (s[j], s[j + 1], s[j + 2], s[j + 3]);
+        for i in 0..n {
+            t[i] += a[i] * sa + b[i] * sb + c[i] * sc + d[i] * sd;
+        }
+        j += 4;
+    }
+    for j in j..s.len() {
+        let (a, sa) = (col(j), s[j]);
+        for i in 0..n {
+            t[i] += a[i] * sa;
+        }
+    }
+}
+
+/// a · b with four partial sums (one sum's chain of additions is what bounds a scalar dot
+/// product's speed).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            s[i] += x[i] * y[i];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+/// Which earlier supernodes update each supernode, on which rows, in the order a
+/// left-looking factorisation meets them (each finished supernode waits in the list of the
+/// next supernode its rows reach); and the target's local row of each source row.
+fn schedule(
+    first: &[usize],
+    snode: &[usize],
+    rows_ptr: &[usize],
+    rows: &[usize],
+) -> (Vec<usize>, Vec<Update>, Vec<u32>) {
+    let ns = first.len() - 1;
+    let (mut head, mut link, mut next_row) = (vec![NONE; ns], vec![NONE; ns], vec![0; ns]);
+    let mut map = vec![0u32; snode.len()];
+    let (mut updates_ptr, mut updates, mut local) = (vec![0], Vec::new(), Vec::new());
+    let file = |k: usize, q: usize, head: &mut [usize], link: &mut [usize], next: &mut [usize]| {
+        let t = snode[rows[rows_ptr[k] + q]];
+        next[k] = q;
+        link[k] = head[t];
+        head[t] = k;
+    };
+    for s in 0..ns {
+        let srows = &rows[rows_ptr[s]..rows_ptr[s + 1]];
+        for (i, &r) in srows.iter().enumerate() {
+            map[r] = i as u32;
+        }
+        let mut k = head[s];
+        while k != NONE {
+            let next = link[k];
+            let krows = &rows[rows_ptr[k]..rows_ptr[k + 1]];
+            let p = next_row[k];
+            let q = p + krows[p..].iter().take_while(|&&r| r < first[s + 1]).count();
+            updates.push(Update {
+                source: k,
+                p,
+                q,
+                local: local.len(),
+            });
+            local.extend(krows[p..].iter().map(|&r| map[r]));
+            if q < krows.len() {
+                file(k, q, &mut head, &mut link, &mut next_row);
+            }
+            k = next;
+        }
+        updates_ptr.push(updates.len());
+        let w = first[s + 1] - first[s];
+        if srows.len() > w {
+            file(s, w, &mut head, &mut link, &mut next_row);
+        }
+    }
+    (updates_ptr, updates, local)
 }
 
 #[cfg(test)]
