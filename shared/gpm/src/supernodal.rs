@@ -189,14 +189,39 @@ impl Supernodal {
         &self.d
     }
 
+    /// Where each stored entry of the pattern (in its CSC order) goes in the blocks that
+    /// `factor_with` hands out.
+    pub(crate) fn slots(&self) -> &[usize] {
+        &self.slot
+    }
+
     /// Factorises the matrix whose upper triangle's stored entries (in the pattern's CSC
     /// order) are `values`, stopping as soon as D has more than `positive` positive or more
     /// than dim − `positive` negative entries.
+    #[cfg(test)]
     pub(crate) fn factor(&mut self, values: &[f64], positive: usize) -> Result<(), FactorError> {
+        let slot = std::mem::take(&mut self.slot);
+        let result = self.factor_with(
+            |val| {
+                for (&s, &v) in slot.iter().zip(values) {
+                    val[s] += v;
+                }
+            },
+            positive,
+        );
+        self.slot = slot;
+        result
+    }
+
+    /// `factor` with the matrix written by `assemble` into the zeroed blocks, each entry
+    /// added at its place in `slots()` (duplicates summed).
+    pub(crate) fn factor_with(
+        &mut self,
+        assemble: impl FnOnce(&mut [f64]),
+        positive: usize,
+    ) -> Result<(), FactorError> {
         self.val.fill(0.0);
-        for (&s, &v) in self.slot.iter().zip(values) {
-            self.val[s] += v;
-        }
+        assemble(&mut self.val);
         let ns = self.first.len() - 1;
         let (mut pos, mut neg) = (0usize, 0usize);
         let negative = self.n - positive;

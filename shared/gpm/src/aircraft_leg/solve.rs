@@ -336,6 +336,13 @@ pub fn solve_leg(
         && gpm.status.is_converged()
         && (verification.end_position_error_m > limit || !verification.flyable())
     {
+        tracing::debug!(
+            "refining {}x{}: end error {:.2} m, failures {:?}",
+            mesh.intervals(),
+            opts.points_per_interval,
+            verification.end_position_error_m,
+            verification.failures
+        );
         let fine = Mesh::uniform(
             (mesh.intervals() as f64 * 1.5).ceil() as usize,
             opts.points_per_interval,

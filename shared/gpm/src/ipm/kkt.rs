@@ -3,10 +3,11 @@
 //! condensed out of it (their multiplier steps are Σ(A_in Δz − r_in)), so what is factorised
 //! is [W + Σ_z + A_inᵀ Σ A_in + δ_w I, A_eqᵀ; A_eq, −δ_c I] — the inequality rows (the
 //! polynomials' bounds between the nodes, the domes) only add to the interval blocks the
-//! defects already couple. Sparse LDLᵀ (QDLDL, no pivoting) on a pattern fixed for a solve,
-//! so that the fill-reducing ordering and the symbolic factorisation are made once and each
-//! iteration only refactorises. The inertia read from D must be (n, m_eq, 0); otherwise δ_w
-//! grows (and δ_c appears) until it is, as in IPOPT.
+//! defects already couple. Sparse LDLᵀ without pivoting by supernodes (`crate::supernodal`,
+//! decision 0028) on a pattern fixed for a solve, so that the fill-reducing ordering and the
+//! symbolic factorisation are made once and each iteration only refactorises. The inertia
+//! read from D must be (n, m_eq, 0); otherwise δ_w grows (and δ_c appears) until it is, as
+//! in IPOPT.
 
 use crate::sqp::qp::{Pattern, Triplets};
 use crate::supernodal::Supernodal;
@@ -29,6 +30,8 @@ pub(super) struct Kkt {
     in_rows: Vec<Vec<usize>>,
     pattern: Pattern,
     factor: Option<Supernodal>,
+    /// Each entry's place in the factor's blocks, in `entries`' order.
+    place: Vec<usize>,
     /// Numerical factorisations so far.
     pub(super) factorisations: usize,
 }
@@ -48,6 +51,7 @@ impl Kkt {
             in_rows,
             pattern: Pattern::new(&Triplets::default(), 0),
             factor: None,
+            place: Vec::new(),
             factorisations: 0,
         };
         let parts = Newton {
@@ -94,17 +98,19 @@ impl Kkt {
         }
     }
 
-    /// The nonzeros in CSC order, written through the pattern's slots (no triplet list per
-    /// iteration: building one was about a quarter of the instructions in a profile).
-    fn values(&self, p: &Newton, dw: f64, dc: f64) -> Vec<f64> {
-        let slot = &self.pattern.slot;
-        let mut nz = vec![0.0; self.pattern.rowval.len()];
-        let mut t = 0;
-        self.entries(p, dw, dc, |_, _, v| {
-            nz[slot[t]] += v;
-            t += 1;
-        });
-        nz
+    /// Factorises the matrix into `f`, each entry written straight into its place in the
+    /// factor's blocks (no triplet list per iteration: building one was about a quarter of
+    /// the instructions in a profile); true when the inertia is (n, m_eq, 0).
+    fn factor(&self, f: &mut Supernodal, p: &Newton, dw: f64, dc: f64) -> bool {
+        let place = &self.place;
+        let assemble = |val: &mut [f64]| {
+            let mut t = 0;
+            self.entries(p, dw, dc, |_, _, v| {
+                val[place[t]] += v;
+                t += 1;
+            });
+        };
+        f.factor_with(assemble, self.n).is_ok()
     }
 
     /// r1 + A_inᵀ Σ r3, r2: the condensed system's right-hand side.
@@ -172,20 +178,24 @@ impl Kkt {
         };
         loop {
             self.factorisations += 1;
-            let nz = self.values(p, dw, dc);
-            if self.factor.is_none() {
-                let dim = n + m_eq;
-                let pattern = &self.pattern;
-                let f = Supernodal::new(dim, &pattern.colptr, &pattern.rowval)?;
-                let (supernodes, nnz_l, macs) = f.sizes();
-                tracing::debug!(
-                    "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {nnz_l} in L in {supernodes} supernodes, {macs} multiply-adds per factorisation",
-                    pattern.rowval.len()
-                );
-                self.factor = Some(f);
-            }
-            let f = self.factor.as_mut()?;
-            if f.factor(&nz, n).is_ok() {
+            let mut f = match self.factor.take() {
+                Some(f) => f,
+                None => {
+                    let dim = n + m_eq;
+                    let pattern = &self.pattern;
+                    let f = Supernodal::new(dim, &pattern.colptr, &pattern.rowval)?;
+                    let (supernodes, nnz_l, macs) = f.sizes();
+                    tracing::debug!(
+                        "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {nnz_l} in L in {supernodes} supernodes, {macs} multiply-adds per factorisation",
+                        pattern.rowval.len()
+                    );
+                    self.place = pattern.slot.iter().map(|&k| f.slots()[k]).collect();
+                    f
+                }
+            };
+            let factorised = self.factor(&mut f, p, dw, dc);
+            let f = self.factor.insert(f);
+            if factorised {
                 let mut x = rc.clone();
                 f.solve(&mut x);
                 if x.iter().all(|v| v.is_finite()) {
