@@ -51,6 +51,12 @@ pub trait OcpProblem: Sync {
     }
     /// ẋ = f(x, u), written into `dx` (every entry: the output buffers are reused).
     fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]);
+    /// Σᵢ wᵢ ∇²fᵢ(x, u) over (x, u) in physical units, row-major (n + m)² into `out`; false
+    /// (the default) when the problem has no closed form: the transcription then takes the
+    /// second derivatives from hyper-dual evaluations of `dynamics`.
+    fn dynamics_hessian(&self, _x: &[f64], _u: &[f64], _w: &[f64], _out: &mut [f64]) -> bool {
+        false
+    }
     /// g(x, u) ≥ 0 at every collocation node, written into `g` (every entry, as for
     /// `dynamics`; the default with `n_path` = 0 writes none). Keep it O(1) near the boundary.
     fn path<S: Scalar>(&self, _x: &[S], _u: &[S], _g: &mut [S]) {}
@@ -110,6 +116,9 @@ impl<P: OcpProblem> OcpProblem for FixedDuration<'_, P> {
     }
     fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]) {
         self.problem.dynamics(x, u, dx)
+    }
+    fn dynamics_hessian(&self, x: &[f64], u: &[f64], w: &[f64], out: &mut [f64]) -> bool {
+        self.problem.dynamics_hessian(x, u, w, out)
     }
     fn path<S: Scalar>(&self, x: &[S], u: &[S], g: &mut [S]) {
         self.problem.path(x, u, g)

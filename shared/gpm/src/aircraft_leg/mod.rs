@@ -7,10 +7,12 @@
 //! article's legs); this file holds the model: dynamics, bounds and obstacles.
 
 mod guess;
+mod hessian;
 mod solve;
 mod specs;
 
 pub use guess::{InitialGuess, end_course_candidates, straight_line_guess, unwrap_course_near};
+pub use hessian::aircraft_dynamics_hessian;
 pub use solve::*;
 pub use specs::{LegSpec, article_legs, hand_made_hard_legs};
 
@@ -94,6 +96,10 @@ impl OcpProblem for AircraftLeg {
     }
     fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]) {
         aircraft_dynamics(&self.aircraft, x, u, dx)
+    }
+    fn dynamics_hessian(&self, x: &[f64], u: &[f64], w: &[f64], out: &mut [f64]) -> bool {
+        aircraft_dynamics_hessian(&self.aircraft, x, u, w, out);
+        true
     }
     /// r²/R² − 1 ≥ 0: smooth everywhere (unlike r − R at the centre) and O(1) near the dome.
     fn path<S: Scalar>(&self, x: &[S], _u: &[S], g: &mut [S]) {

@@ -1,6 +1,6 @@
 //! The transcription's derivatives at the nodes: the structural zeros of the Jacobian and
 //! Hessian (probed once), the scaled dynamics and path functions, their Jacobians by dual
-//! numbers and the Lagrangian's node blocks by hyper-dual numbers.
+//! numbers and the Lagrangian's node blocks from the problem's closed form or by hyper-dual numbers.
 
 use super::{MAX_DIM, MAX_PATH, NodeLin, SMALL_DIM, Transcription};
 use crate::problem::{Bound, OcpProblem, Scalar};
@@ -271,24 +271,38 @@ impl<P: OcpProblem> Transcription<'_, P> {
             .collect();
         let mut fd = vec![HyperDual64::from(0.0); n];
         let mut gd = vec![HyperDual64::from(0.0); np];
+        // The dynamics' part in closed form where the problem has one (weights in the scaled
+        // defects' units); the hyper-dual evaluations of f are then skipped.
+        let mut closed = vec![0.0; nz * nz];
+        let has_closed = self.hess_parts.iter().any(|&(in_f, _)| in_f) && {
+            let phys: Vec<f64> = xu.iter().map(|d| d.re).collect();
+            let w: Vec<f64> = (0..n).map(|i| mu[i] * (self.ts / self.sx[i])).collect();
+            self.p
+                .dynamics_hessian(&phys[..n], &phys[n..], &w, &mut closed)
+        };
         for (&(a, b), &(in_f, in_g)) in self.hess_pairs.iter().zip(&self.hess_parts) {
-            xu[a].eps1 = scale(a);
-            xu[b].eps2 = scale(b);
             let mut s = 0.0;
-            if in_f {
-                self.p.dynamics(&xu[..n], &xu[n..], &mut fd);
-                for i in 0..n {
-                    s -= half * t * mu[i] * (fd[i].eps1eps2 * (self.ts / self.sx[i]));
-                }
+            if in_f && has_closed {
+                s -= half * t * closed[a * nz + b] * scale(a) * scale(b);
             }
-            if in_g {
-                self.p.path(&xu[..n], &xu[n..], &mut gd);
-                for (zi, g) in zeta.iter().zip(&gd) {
-                    s -= zi * g.eps1eps2;
+            if (in_f && !has_closed) || in_g {
+                xu[a].eps1 = scale(a);
+                xu[b].eps2 = scale(b);
+                if in_f && !has_closed {
+                    self.p.dynamics(&xu[..n], &xu[n..], &mut fd);
+                    for i in 0..n {
+                        s -= half * t * mu[i] * (fd[i].eps1eps2 * (self.ts / self.sx[i]));
+                    }
                 }
+                if in_g {
+                    self.p.path(&xu[..n], &xu[n..], &mut gd);
+                    for (zi, g) in zeta.iter().zip(&gd) {
+                        s -= zi * g.eps1eps2;
+                    }
+                }
+                xu[a].eps1 = 0.0;
+                xu[b].eps2 = 0.0;
             }
-            xu[a].eps1 = 0.0;
-            xu[b].eps2 = 0.0;
             let (pa, pb) = (pos(a), pos(b));
             h[pa * nb + pb] = s;
             h[pb * nb + pa] = s;
