@@ -19,6 +19,10 @@ pub const LEG_CONTROL_PENALTY: [f64; 3] = [1e-2, 1e-2, 0.0];
 /// worse optima (9 and 13) and left end errors up to 11.8 / 12.6 m.
 pub const COARSE_START_S: f64 = 30.0;
 
+/// The coarse solve's tolerances (violation, scaled dual infeasibility and
+/// complementarity): its solution is only the real mesh's start.
+pub const COARSE_TOL: f64 = 1e-4;
+
 /// End error (m) above which a converged leg is refined (the target is ≤ 12 m).
 pub const REFINE_ABOVE_M: f64 = 8.0;
 
@@ -286,13 +290,24 @@ pub fn solve_leg(
     // start, and those rows make its QPs slower.
     let fast = SqpSettings {
         between_margin: -1.0,
+        violation_tol: COARSE_TOL,
         ..opts.sqp.clone()
+    };
+    let coarse_opts = LegOptions {
+        interior_point: opts
+            .interior_point
+            .clone()
+            .map(|o| crate::ipm::IpmSettings {
+                tol: COARSE_TOL,
+                ..o
+            }),
+        ..opts.clone()
     };
     if let Some(h) = opts.coarse_start_interval_s {
         let k = (duration * opts.duration_margin / h).ceil() as usize;
         let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
         if cm.intervals() < mesh.intervals() {
-            let c = opts.solve_mesh(&leg, &cm, &first, &fast);
+            let c = coarse_opts.solve_mesh(&leg, &cm, &first, &fast);
             if c.status.is_converged() {
                 let r = c.resample(1.0);
                 first = Guess {
