@@ -93,8 +93,6 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     };
     let (gamma_th, gamma_f, delta, s_th, s_f, eta) = (1e-5, 1e-5, 1.0, 1.1, 2.3, 1e-4);
     let mut status = SolveStatus::IterationLimit;
-    // Consecutive elastic QPs since the reference violation, and that violation.
-    let mut elastic_run = (0usize, f64::INFINITY);
     while stats.qps < s.max_qps {
         let lins = tr.linearize(&it.z);
         let (qp, path_rows, between_ids) = tr.build_qp(&it, &lins, &res, s, false);
@@ -328,22 +326,6 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
                 if elastic { " elastic" } else { "" }
             );
         }
-        elastic_run = match (elastic, elastic_run) {
-            (false, _) => (0, f64::INFINITY),
-            (true, (0, _)) => (1, viol),
-            (true, (k, v0)) => (k + 1, v0),
-        };
-        if elastic_run.0 > ELASTIC_STALL {
-            if viol > 0.9 * elastic_run.1 {
-                status = SolveStatus::Infeasible {
-                    reason: format!(
-                        "{ELASTIC_STALL} elastic QPs in a row left the constraint violation at {viol:.2e} (scaled)"
-                    ),
-                };
-                break;
-            }
-            elastic_run = (1, viol);
-        }
         let phi_new = tr.objective(&it.z);
         if !elastic
             && alpha == 1.0
@@ -359,11 +341,6 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     stats.time_s = start.elapsed().as_secs_f64();
     extract(&tr, &it.z, status, stats)
 }
-
-/// Elastic QPs in a row over which a violation down by less than 10 % means the SQP is
-/// stuck at an infeasible point: TONO:3 from SI (a leg no solver solves) crawled through
-/// 900 QPs and 23 s at θ∞ 0.65 and 0.15 before its iteration limits.
-const ELASTIC_STALL: usize = 10;
 
 pub(crate) fn extract<P: OcpProblem>(
     tr: &Transcription<P>,
