@@ -65,6 +65,19 @@ fn upper_csc(a: &[Vec<f64>]) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
     (colptr, rowval, nz)
 }
 
+/// The largest error of `f`'s solution of (scale·a) y = (scale·a) x against x.
+fn solve_error(f: &Supernodal, a: &[Vec<f64>], scale: f64, x: &[f64]) -> f64 {
+    let mut b: Vec<f64> = a
+        .iter()
+        .map(|row| scale * row.iter().zip(x).map(|(p, q)| p * q).sum::<f64>())
+        .collect();
+    f.solve(&mut b);
+    b.iter()
+        .zip(x)
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn solves_and_matches_qdldl() {
     let mut widest = 1;
@@ -92,16 +105,7 @@ fn solves_and_matches_qdldl() {
         }
         let mut rng = Rng(seed + 100);
         let x: Vec<f64> = (0..dim).map(|_| rng.next() - 0.5).collect();
-        let mut b: Vec<f64> = a
-            .iter()
-            .map(|row| row.iter().zip(&x).map(|(p, q)| p * q).sum())
-            .collect();
-        f.solve(&mut b);
-        let err = b
-            .iter()
-            .zip(&x)
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max);
+        let err = solve_error(&f, &a, 1.0, &x);
         assert!(err < 1e-8, "seed {seed}: solution off by {err:.2e}");
     }
     assert!(
@@ -132,15 +136,6 @@ fn refactorises_new_values_on_the_same_pattern() {
     let scaled: Vec<f64> = nz.iter().map(|v| 2.0 * v).collect();
     f.factor(&scaled, np).unwrap();
     let x: Vec<f64> = (0..a.len()).map(|i| (i as f64).sin()).collect();
-    let mut b: Vec<f64> = a
-        .iter()
-        .map(|row| 2.0 * row.iter().zip(&x).map(|(p, q)| p * q).sum::<f64>())
-        .collect();
-    f.solve(&mut b);
-    let err = b
-        .iter()
-        .zip(&x)
-        .map(|(p, q)| (p - q).abs())
-        .fold(0.0, f64::max);
+    let err = solve_error(&f, &a, 2.0, &x);
     assert!(err < 1e-8, "solution off by {err:.2e}");
 }
