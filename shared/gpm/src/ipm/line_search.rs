@@ -3,7 +3,7 @@
 //! second-order corrections when the full step makes the constraints worse.
 
 use super::step::{Direction, Pairs};
-use super::{Point, VarBound, mul};
+use super::{Point, VarBound};
 use crate::problem::OcpProblem;
 use crate::solution::SolveStats;
 use crate::transcription::Transcription;
@@ -138,7 +138,7 @@ impl Search<'_> {
         let rows = &self.at.rows;
         let m = rows.b.len();
         let dz = d.dz();
-        let a_dz = mul(&rows.a, dz, m);
+        let a_dz = rows.a.mul(dz, m);
         let mut alpha = alpha_max;
         while alpha > 1e-12 {
             let zt: Vec<f64> = z.iter().zip(dz).map(|(a, b)| a + alpha * b).collect();
@@ -214,7 +214,7 @@ impl Search<'_> {
             let (reach, reach_dual) = self.pairs.reach(&dc, self.tau);
             let dzc = dc.dz();
             let ac = reach.min(tf_cap(z, dzc, self.t, self.tf_trust));
-            let a_dzc = mul(&rows.a, dzc, rows.b.len());
+            let a_dzc = rows.a.mul(dzc, rows.b.len());
             let zc: Vec<f64> = z.iter().zip(dzc).map(|(a, b)| a + ac * b).collect();
             let sc: Vec<f64> = sl.iter().zip(&dc.ds).map(|(a, b)| a + ac * b).collect();
             let (cc, rc) = tr.ipm_trial_rows(&zc, self.at, &a_dzc, ac);

@@ -50,24 +50,6 @@ impl Default for IpmSettings {
     }
 }
 
-/// Ax for triplets `a` with `rows` rows.
-fn mul(a: &crate::sqp::qp::Triplets, x: &[f64], rows: usize) -> Vec<f64> {
-    let mut y = vec![0.0; rows];
-    for ((&r, &c), &v) in a.r.iter().zip(&a.c).zip(&a.v) {
-        y[r] += v * x[c];
-    }
-    y
-}
-
-/// Aᵀy for triplets `a` over `cols` columns.
-fn mul_t(a: &crate::sqp::qp::Triplets, y: &[f64], cols: usize) -> Vec<f64> {
-    let mut x = vec![0.0; cols];
-    for ((&r, &c), &v) in a.r.iter().zip(&a.c).zip(&a.v) {
-        x[c] += v * y[r];
-    }
-    x
-}
-
 fn norm_inf(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
 }
@@ -239,7 +221,7 @@ pub fn solve_ipm<P: OcpProblem>(
             let mut full = vec![0.0; m_eq + m_in];
             full[..m_eq].copy_from_slice(&y);
             full[m_eq..].copy_from_slice(&lam);
-            mul_t(&rows.a, &full, nvar)
+            rows.a.mul_t(&full, nvar)
         };
         // Dual infeasibility ∇f + Aᵀ(y, λ) − z_L + z_U.
         let rd: Vec<f64> = (0..nvar)

@@ -17,6 +17,24 @@ pub(crate) struct Triplets {
 }
 
 impl Triplets {
+    /// Ax, for `rows` rows.
+    pub(crate) fn mul(&self, x: &[f64], rows: usize) -> Vec<f64> {
+        let mut y = vec![0.0; rows];
+        for ((&r, &c), &v) in self.r.iter().zip(&self.c).zip(&self.v) {
+            y[r] += v * x[c];
+        }
+        y
+    }
+
+    /// Aᵀy, over `cols` columns.
+    pub(crate) fn mul_t(&self, y: &[f64], cols: usize) -> Vec<f64> {
+        let mut x = vec![0.0; cols];
+        for ((&r, &c), &v) in self.r.iter().zip(&self.c).zip(&self.v) {
+            x[c] += v * y[r];
+        }
+        x
+    }
+
     pub(crate) fn with_capacity(n: usize) -> Triplets {
         Triplets {
             r: Vec::with_capacity(n),
