@@ -171,7 +171,7 @@ fn main() {
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     if !times.is_empty() {
         println!(
-            "median solve time per leg: {:.0} ms (wall clock of solve_leg_si, both turn directions when tried)",
+            "median solve time per leg: {:.0} ms (wall clock of solve_leg_si; a leg turning more than 135° is solved both ways round on the coarse mesh)",
             times[times.len() / 2]
         );
     }

@@ -269,133 +269,181 @@ pub fn solve_leg(
     guess: &InitialGuess,
     opts: &LegOptions,
 ) -> LegSolution {
-    let last = guess.states[guess.states.len() - 1];
-    let mut end_u = *end;
-    end_u.course = unwrap_course_near(end.course, last[PSI]);
-    let mut start_u = *start;
-    // The guess may carry the start course in another turn of 2π; follow it.
-    start_u.course = unwrap_course_near(start.course, guess.states[0][PSI]);
-    let mut leg = AircraftLeg {
-        aircraft: *aircraft,
-        start: start_u,
-        end: end_u,
-        obstacles: domes_near(aircraft, obstacles, &guess.states),
-        margin_m: opts.obstacle_margin_m,
-    };
-    let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
-    let mesh = opts.mesh_for(duration);
-    let mut first = guess.to_guess();
-    let mut coarse_stats = None;
-    // The coarse start has no rows between the nodes: it only has to give the real mesh a
-    // start, and those rows make its QPs slower.
-    let fast = SqpSettings {
-        between_margin: -1.0,
-        violation_tol: COARSE_TOL,
-        ..opts.sqp.clone()
-    };
-    let coarse_opts = LegOptions {
-        interior_point: opts
-            .interior_point
-            .clone()
-            .map(|o| crate::ipm::IpmSettings {
-                tol: COARSE_TOL,
-                ..o
-            }),
-        ..opts.clone()
-    };
-    if let Some(h) = opts.coarse_start_interval_s {
-        let k = (duration * opts.duration_margin / h).ceil() as usize;
-        let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
-        if cm.intervals() < mesh.intervals() {
-            let c = coarse_opts.solve_mesh(&leg, &cm, &first, &fast);
-            if c.status.is_converged() {
-                let r = c.resample(1.0);
-                first = Guess {
-                    t: r.t,
-                    x: r.x,
-                    u: Some(r.u),
-                };
-            }
-            coarse_stats = Some(c.stats);
-        }
-    }
-    let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp);
-    if let Some(c) = coarse_stats {
-        // Count the coarse solve in the totals: it is part of this leg's cost.
-        gpm.stats.absorb(&c);
-        gpm.stats.coarse_qps += c.qps;
-    }
-    let mut verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
-    // A dome the solve left out (far from the guess) that the trajectory came near: solve
-    // again with it, from this solution.
-    let missed: Vec<Obstacle> = obstacles
-        .iter()
-        .filter(|o| !leg.obstacles.contains(o))
-        .filter(|o| {
-            verification
-                .dense
-                .x
-                .iter()
-                .any(|x| o.clearance([x[X], x[Y], x[H]]) < opts.obstacle_margin_m)
-        })
-        .cloned()
-        .collect();
-    if !missed.is_empty() && leg.obstacles.len() + missed.len() <= MAX_PATH {
-        leg.obstacles.extend(missed);
-        let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
-        again.stats.absorb(&gpm.stats);
-        gpm = again;
-        verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
-    }
-    if let Some(limit) = opts.refine_above_m
-        && gpm.status.is_converged()
-        && (verification.end_position_error_m > limit || !verification.flyable())
-    {
-        tracing::debug!(
-            "refining {}x{}: end error {:.2} m, failures {:?}",
-            mesh.intervals(),
-            opts.points_per_interval,
-            verification.end_position_error_m,
-            verification.failures
-        );
-        let fine = Mesh::uniform(
-            (mesh.intervals() as f64 * 1.5).ceil() as usize,
-            opts.points_per_interval,
-        );
-        // Also one more point per gap where the polynomials are bounded: what a leg fails on
-        // the flown checks is most often α between those points.
-        let finer = SqpSettings {
-            between_per_gap: opts.sqp.between_per_gap + 1,
+    Started::new(aircraft, start, end, obstacles, guess, opts).finish(obstacles, opts)
+}
+
+/// A leg set up from its guess and solved on the coarse mesh: what the real mesh starts
+/// from.
+struct Started {
+    leg: AircraftLeg,
+    mesh: Mesh,
+    first: Guess,
+    coarse: Option<GpmSolution>,
+}
+
+impl Started {
+    fn new(
+        aircraft: &Aircraft,
+        start: &StateRad,
+        end: &StateRad,
+        obstacles: &[Obstacle],
+        guess: &InitialGuess,
+        opts: &LegOptions,
+    ) -> Started {
+        let last = guess.states[guess.states.len() - 1];
+        let mut end_u = *end;
+        end_u.course = unwrap_course_near(end.course, last[PSI]);
+        let mut start_u = *start;
+        // The guess may carry the start course in another turn of 2π; follow it.
+        start_u.course = unwrap_course_near(start.course, guess.states[0][PSI]);
+        let leg = AircraftLeg {
+            aircraft: *aircraft,
+            start: start_u,
+            end: end_u,
+            obstacles: domes_near(aircraft, obstacles, &guess.states),
+            margin_m: opts.obstacle_margin_m,
+        };
+        let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
+        let mesh = opts.mesh_for(duration);
+        let mut first = guess.to_guess();
+        let mut coarse = None;
+        // The coarse start has no rows between the nodes: it only has to give the real mesh a
+        // start, and those rows make its QPs slower.
+        let fast = SqpSettings {
+            between_margin: -1.0,
+            violation_tol: COARSE_TOL,
             ..opts.sqp.clone()
         };
-        let mut f = opts.solve_mesh(&leg, &fine, &own_guess(&gpm), &finer);
-        f.stats.refine_qps = f.stats.qps;
-        // Kept when it is the same optimum (t_f within 1 %) and flies better: flyable where
-        // the first was not, else closer to the target.
-        let same_optimum = (f.t_f - gpm.t_f).abs() <= 0.01 * gpm.t_f;
-        let better = (f.status.is_converged() && same_optimum)
-            .then(|| verify_leg(&leg, &f, obstacles, &opts.integration));
-        let key = |v: &LegVerification| (!v.flyable(), v.end_position_error_m);
-        match better {
-            Some(v) if key(&v) < key(&verification) => {
-                f.stats.absorb(&gpm.stats);
-                gpm = f;
-                verification = v;
+        let coarse_opts = LegOptions {
+            interior_point: opts
+                .interior_point
+                .clone()
+                .map(|o| crate::ipm::IpmSettings {
+                    tol: COARSE_TOL,
+                    ..o
+                }),
+            ..opts.clone()
+        };
+        if let Some(h) = opts.coarse_start_interval_s {
+            let k = (duration * opts.duration_margin / h).ceil() as usize;
+            let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
+            if cm.intervals() < mesh.intervals() {
+                let c = coarse_opts.solve_mesh(&leg, &cm, &first, &fast);
+                if c.status.is_converged() {
+                    let r = c.resample(1.0);
+                    first = Guess {
+                        t: r.t,
+                        x: r.x,
+                        u: Some(r.u),
+                    };
+                }
+                coarse = Some(c);
             }
-            _ => gpm.stats.absorb(&f.stats),
+        }
+        Started {
+            leg,
+            mesh,
+            first,
+            coarse,
         }
     }
-    let summary = summarize(&leg, &verification.dense);
-    LegSolution {
-        gpm,
-        problem: leg,
-        verification,
-        summary,
+
+    /// The coarse solution's t_f when it converged.
+    fn coarse_t_f(&self) -> Option<f64> {
+        self.coarse
+            .as_ref()
+            .filter(|c| c.status.is_converged())
+            .map(|c| c.t_f)
+    }
+
+    /// The real mesh from the coarse start, the domes the solve came near, the refinement.
+    fn finish(self, obstacles: &[Obstacle], opts: &LegOptions) -> LegSolution {
+        let Started {
+            mut leg,
+            mesh,
+            first,
+            coarse,
+        } = self;
+        let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp);
+        if let Some(c) = coarse.map(|c| c.stats) {
+            // Count the coarse solve in the totals: it is part of this leg's cost.
+            gpm.stats.absorb(&c);
+            gpm.stats.coarse_qps += c.qps;
+        }
+        let mut verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
+        // A dome the solve left out (far from the guess) that the trajectory came near: solve
+        // again with it, from this solution.
+        let missed: Vec<Obstacle> = obstacles
+            .iter()
+            .filter(|o| !leg.obstacles.contains(o))
+            .filter(|o| {
+                verification
+                    .dense
+                    .x
+                    .iter()
+                    .any(|x| o.clearance([x[X], x[Y], x[H]]) < opts.obstacle_margin_m)
+            })
+            .cloned()
+            .collect();
+        if !missed.is_empty() && leg.obstacles.len() + missed.len() <= MAX_PATH {
+            leg.obstacles.extend(missed);
+            let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
+            again.stats.absorb(&gpm.stats);
+            gpm = again;
+            verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
+        }
+        if let Some(limit) = opts.refine_above_m
+            && gpm.status.is_converged()
+            && (verification.end_position_error_m > limit || !verification.flyable())
+        {
+            tracing::debug!(
+                "refining {}x{}: end error {:.2} m, failures {:?}",
+                mesh.intervals(),
+                opts.points_per_interval,
+                verification.end_position_error_m,
+                verification.failures
+            );
+            let fine = Mesh::uniform(
+                (mesh.intervals() as f64 * 1.5).ceil() as usize,
+                opts.points_per_interval,
+            );
+            // Also one more point per gap where the polynomials are bounded: what a leg fails on
+            // the flown checks is most often α between those points.
+            let finer = SqpSettings {
+                between_per_gap: opts.sqp.between_per_gap + 1,
+                ..opts.sqp.clone()
+            };
+            let mut f = opts.solve_mesh(&leg, &fine, &own_guess(&gpm), &finer);
+            f.stats.refine_qps = f.stats.qps;
+            // Kept when it is the same optimum (t_f within 1 %) and flies better: flyable where
+            // the first was not, else closer to the target.
+            let same_optimum = (f.t_f - gpm.t_f).abs() <= 0.01 * gpm.t_f;
+            let better = (f.status.is_converged() && same_optimum)
+                .then(|| verify_leg(&leg, &f, obstacles, &opts.integration));
+            let key = |v: &LegVerification| (!v.flyable(), v.end_position_error_m);
+            match better {
+                Some(v) if key(&v) < key(&verification) => {
+                    f.stats.absorb(&gpm.stats);
+                    gpm = f;
+                    verification = v;
+                }
+                _ => gpm.stats.absorb(&f.stats),
+            }
+        }
+        let summary = summarize(&leg, &verification.dense);
+        LegSolution {
+            gpm,
+            problem: leg,
+            verification,
+            summary,
+        }
     }
 }
 
 /// Solves a leg from the straight-line guess; when the course change exceeds 135° it also
 /// tries the other way round and keeps the better (converged first, then shorter t_f).
+/// Both ways are solved on the coarse mesh; when both converge there, only the one with
+/// the shorter coarse t_f goes on to the real mesh (and the other only if that one fails).
 pub fn solve_leg_si(
     aircraft: &Aircraft,
     start: &StateRad,
@@ -404,35 +452,39 @@ pub fn solve_leg_si(
     opts: &LegOptions,
 ) -> LegSolution {
     let (short, other) = end_course_candidates(start, end);
-    let first = solve_leg(
-        aircraft,
-        start,
-        end,
-        obstacles,
-        &straight_line_guess(start, end, short),
-        opts,
-    );
+    let way = |course: f64| {
+        let guess = straight_line_guess(start, end, course);
+        Started::new(aircraft, start, end, obstacles, &guess, opts)
+    };
     if (short - start.course).abs() <= 135f64.to_radians() {
-        return first;
+        return way(short).finish(obstacles, opts);
     }
-    let second = solve_leg(
-        aircraft,
-        start,
-        end,
-        obstacles,
-        &straight_line_guess(start, end, other),
-        opts,
-    );
-    tracing::debug!(
-        "both turn directions from SI: the shorter way {:?} t_f {:.3} s in {:.0} ms, the other {:?} t_f {:.3} s in {:.0} ms",
-        first.gpm.status,
-        first.gpm.t_f,
-        first.gpm.stats.time_s * 1e3,
-        second.gpm.status,
-        second.gpm.t_f,
-        second.gpm.stats.time_s * 1e3
-    );
+    let (a, b) = (way(short), way(other));
     let key = |s: &LegSolution| (!s.gpm.status.is_converged(), s.gpm.t_f);
+    let (ta, tb) = (a.coarse_t_f(), b.coarse_t_f());
+    tracing::debug!(
+        "both turn directions from SI, on the coarse mesh: the shorter way t_f {ta:?}, the other {tb:?}"
+    );
+    if let (Some(ta), Some(tb)) = (ta, tb) {
+        let (best, rest) = if tb < ta { (b, a) } else { (a, b) };
+        let rest_stats = rest.coarse.as_ref().map(|c| c.stats.clone());
+        let mut sol = best.finish(obstacles, opts);
+        if sol.gpm.status.is_converged() {
+            if let Some(c) = rest_stats {
+                sol.gpm.stats.absorb(&c);
+                sol.gpm.stats.coarse_qps += c.qps;
+            }
+            return sol;
+        }
+        let mut other = rest.finish(obstacles, opts);
+        if key(&other) < key(&sol) {
+            other.gpm.stats.absorb(&sol.gpm.stats);
+            return other;
+        }
+        sol.gpm.stats.absorb(&other.gpm.stats);
+        return sol;
+    }
+    let (first, second) = (a.finish(obstacles, opts), b.finish(obstacles, opts));
     if key(&second) < key(&first) {
         second
     } else {
