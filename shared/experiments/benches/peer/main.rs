@@ -14,8 +14,10 @@
 //! (`target/tmp/peer-venv`, CasADi pinned to `CASADI_VERSION` from PyPI): the same problem by
 //! direct multiple shooting (N intervals, RK4, piecewise-constant controls) with FATROP and
 //! IPOPT on generated C code and IPOPT on CasADi's own evaluation. Both sides start from the
-//! same straight-line guess and, as `solve_leg_si` does, from both turn directions when the
-//! course change exceeds 135° (keeping the better; the times add up). Ours is timed before
+//! same straight-line guess and from both turn directions when the course change exceeds
+//! 135° (keeping the better; the times add up): the CasADi side solves both in full, ours
+//! both on its coarse mesh and the better on the real mesh (`solve_leg_si`, decision 0028).
+//! Ours is timed before
 //! and after the CasADi side and its time is the mean of the two, so that a drift of the
 //! machine's speed during the run cancels in the ratio as far as it is linear. The trajectory each
 //! CasADi solver returns is flown by our own check (`flight_check::verify_flight`, its
