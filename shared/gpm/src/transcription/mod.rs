@@ -1,6 +1,7 @@
 //! The GPM transcription on a multi-interval mesh (Benson et al. 2006; Garg et al. 2010 for
 //! the multi-interval form): variables, defect and quadrature constraints, their exact
-//! Jacobian (dual numbers) and the per-node Lagrangian Hessian blocks (hyper-dual numbers).
+//! Jacobian (dual numbers) and the per-node Lagrangian Hessian blocks (the problem's closed
+//! form of the dynamics' part where it has one, else hyper-dual numbers).
 //! The mesh, the variables' layout and the points between the nodes are in `layout`; the
 //! derivatives at the nodes in `derivatives`.
 
