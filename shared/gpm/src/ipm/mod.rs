@@ -30,7 +30,10 @@ use std::time::Instant;
 #[derive(Debug, Clone)]
 pub struct IpmSettings {
     pub max_iterations: usize,
-    /// Convergence: scaled dual infeasibility and complementarity at most this.
+    /// Convergence: scaled dual infeasibility and complementarity at most this (10⁻⁶, IPOPT's
+    /// acceptable level: against 10⁻⁷ the 128 CI legs took 4 % fewer iterations and their t_f
+    /// moved by at most 0.0065 %; decision 0028). The violation's tolerance is the SQP
+    /// settings' `violation_tol`.
     pub tol: f64,
     /// The first barrier parameter.
     pub mu_init: f64,
@@ -43,7 +46,7 @@ impl Default for IpmSettings {
     fn default() -> Self {
         IpmSettings {
             max_iterations: 300,
-            tol: 1e-7,
+            tol: 1e-6,
             mu_init: 0.1,
             adaptive_mu: true,
         }
