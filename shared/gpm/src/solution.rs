@@ -180,6 +180,12 @@ pub struct SolveStats {
 }
 
 impl SolveStats {
+    /// Adds a coarse-mesh solve's counts (its QPs also as `coarse_qps`).
+    pub fn absorb_coarse(&mut self, c: &SolveStats) {
+        self.absorb(c);
+        self.coarse_qps += c.qps;
+    }
+
     /// Adds the work of another solve of the same leg (a coarse start, a refinement).
     pub fn absorb(&mut self, o: &SolveStats) {
         self.qps += o.qps;

@@ -15,6 +15,9 @@ use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 
 const NONE: usize = usize::MAX;
+/// Relaxed supernodes: a supernode takes in its parent when together they are at most
+/// `RELAX.0` columns wide, or at most `RELAX.1` wide with under `RELAX.2` of the block's
+/// entries zero, or of any width with under `RELAX.3` zero (scanned in decision 0028).
 const RELAX: (usize, usize, f64, f64) = (8, 32, 0.8, 0.1);
 
 /// Why a numerical factorisation stopped.
@@ -100,12 +103,14 @@ impl Supernodal {
             } else {
                 usize::MAX
             };
-            let (wt, off) = (t1 - t0, count(last));
-            // Merged, the current supernode's columns get the rows of t's columns and below.
+            // Merged, each of the current supernode's columns gets, below the supernode's
+            // columns, t's whole rows (its columns and the rows below them) instead of its
+            // own `count(last)`.
+            let wt = t1 - t0;
             let len_t = wt + count(t1 - 1);
-            let new_zeros = width * (len_t - off + 1) - width;
+            let new_zeros = width * (len_t - count(last));
             let w = width + wt;
-            let len = w + count(t1 - 1);
+            let len = width + len_t;
             let stored = w * len - w * (w - 1) / 2;
             let z = (zeros + new_zeros) as f64 / stored as f64;
             let merge =

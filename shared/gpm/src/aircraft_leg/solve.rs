@@ -365,10 +365,9 @@ impl Started {
             coarse,
         } = self;
         let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp);
-        if let Some(c) = coarse.map(|c| c.stats) {
+        if let Some(c) = coarse {
             // Count the coarse solve in the totals: it is part of this leg's cost.
-            gpm.stats.absorb(&c);
-            gpm.stats.coarse_qps += c.qps;
+            gpm.stats.absorb_coarse(&c.stats);
         }
         let mut verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
         // A dome the solve left out (far from the guess) that the trajectory came near: solve
@@ -467,12 +466,10 @@ pub fn solve_leg_si(
     );
     if let (Some(ta), Some(tb)) = (ta, tb) {
         let (best, rest) = if tb < ta { (b, a) } else { (a, b) };
-        let rest_stats = rest.coarse.as_ref().map(|c| c.stats.clone());
         let mut sol = best.finish(obstacles, opts);
         if sol.gpm.status.is_converged() {
-            if let Some(c) = rest_stats {
-                sol.gpm.stats.absorb(&c);
-                sol.gpm.stats.coarse_qps += c.qps;
+            if let Some(c) = &rest.coarse {
+                sol.gpm.stats.absorb_coarse(&c.stats);
             }
             return sol;
         }

@@ -98,6 +98,21 @@ impl Kkt {
         }
     }
 
+    /// The factor's structure for this solve's pattern, and each entry's place in it.
+    fn symbolic(&mut self) -> Option<Supernodal> {
+        let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
+        let dim = n + m_eq;
+        let pattern = &self.pattern;
+        let f = Supernodal::new(dim, &pattern.colptr, &pattern.rowval)?;
+        let (supernodes, nnz_l, macs) = f.sizes();
+        tracing::debug!(
+            "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {nnz_l} in L in {supernodes} supernodes, {macs} multiply-adds per factorisation",
+            pattern.rowval.len()
+        );
+        self.place = pattern.slot.iter().map(|&k| f.slots()[k]).collect();
+        Some(f)
+    }
+
     /// Factorises the matrix into `f`, each entry written straight into its place in the
     /// factor's blocks (no triplet list per iteration: building one was about a quarter of
     /// the instructions in a profile); true when the inertia is (n, m_eq, 0).
@@ -166,7 +181,6 @@ impl Kkt {
         dw_last: f64,
         dw_min: f64,
     ) -> Option<(Vec<f64>, f64)> {
-        let (n, m_eq, m_in) = (self.n, self.m_eq, self.m_in);
         let rc = self.condensed_rhs(p, rhs);
         // After an iteration that needed a shift, start from a third of it rather than from
         // none: the Hessian's curvature changes slowly, and the unshifted factorisation
@@ -176,23 +190,12 @@ impl Kkt {
         } else {
             (0.0f64, 0.0f64)
         };
+        if self.factor.is_none() {
+            self.factor = Some(self.symbolic()?);
+        }
         loop {
             self.factorisations += 1;
-            let mut f = match self.factor.take() {
-                Some(f) => f,
-                None => {
-                    let dim = n + m_eq;
-                    let pattern = &self.pattern;
-                    let f = Supernodal::new(dim, &pattern.colptr, &pattern.rowval)?;
-                    let (supernodes, nnz_l, macs) = f.sizes();
-                    tracing::debug!(
-                        "ipm KKT: dimension {dim} ({n} variables, {m_eq} equality rows; {m_in} inequality rows condensed), nnz {} in the upper triangle, {nnz_l} in L in {supernodes} supernodes, {macs} multiply-adds per factorisation",
-                        pattern.rowval.len()
-                    );
-                    self.place = pattern.slot.iter().map(|&k| f.slots()[k]).collect();
-                    f
-                }
-            };
+            let mut f = self.factor.take()?;
             let factorised = self.factor(&mut f, p, dw, dc);
             let f = self.factor.insert(f);
             if factorised {
