@@ -336,10 +336,17 @@ pub fn solve_ipm<P: OcpProblem>(
             };
             let plain_t = step::Targets::uniform(mu, nvar, m_in);
             let corr_t = step::Targets::corrected(mu, &d, m_eq);
-            let plain = k.resolve(&newton, &rhs_for(&plain_t));
-            let corr = k.resolve(&newton, &rhs_for(&corr_t));
-            let plain = plain.map(|x| pairs.direction(x, &plain_t));
-            let corr = corr.map(|x| pairs.direction(x, &corr_t));
+            let plain = k
+                .resolve(&newton, &rhs_for(&plain_t))
+                .map(|x| pairs.direction(x, &plain_t));
+            // A plain step the bounds let go all the way is kept whatever the corrector's.
+            let full = plain.as_ref().is_some_and(|p| reach(p) >= 1.0);
+            let corr = if full {
+                None
+            } else {
+                k.resolve(&newton, &rhs_for(&corr_t))
+                    .map(|x| pairs.direction(x, &corr_t))
+            };
             (d, targets) = match (plain, corr) {
                 (Some(p), Some(c)) if reach(&c) > reach(&p) => (c, corr_t),
                 (Some(p), _) => (p, plain_t),

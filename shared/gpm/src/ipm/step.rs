@@ -147,10 +147,22 @@ impl Pairs<'_> {
     /// The longest primal and dual steps along `d` the fraction-to-boundary rule (τ) allows.
     pub fn reach(&self, d: &Direction, tau: f64) -> (f64, f64) {
         let dz = d.dz();
-        let neg_dz: Vec<f64> = dz.iter().map(|x| -x).collect();
-        let primal = fraction(self.sl, &d.ds, tau)
-            .min(fraction(&self.lo_gap(), dz, tau))
-            .min(fraction(&self.hi_gap(), &neg_dz, tau));
+        let mut primal = fraction(self.sl, &d.ds, tau);
+        // The bounds' gaps z − l and h − z, which move by Δz and −Δz.
+        for (v, (b, &dv)) in self.bounds.iter().zip(dz).enumerate() {
+            if let Some(l) = b.lo {
+                let g = self.z[v] - l;
+                if dv < 0.0 && g > 0.0 {
+                    primal = primal.min(-tau * g / dv);
+                }
+            }
+            if let Some(h) = b.hi {
+                let g = h - self.z[v];
+                if dv > 0.0 && g > 0.0 {
+                    primal = primal.min(tau * g / dv);
+                }
+            }
+        }
         let dl = &d.sol[self.nvar() + self.m_eq..];
         let dual = fraction(self.lam, dl, tau)
             .min(fraction(self.zl, &d.dzl, tau))
