@@ -10,11 +10,15 @@ mod guess;
 mod hessian;
 mod solve;
 mod specs;
+mod steady;
+mod summary;
 
 pub use guess::{InitialGuess, end_course_candidates, straight_line_guess, unwrap_course_near};
 pub use hessian::aircraft_dynamics_hessian;
 pub use solve::*;
 pub use specs::{LegSpec, article_legs, hand_made_hard_legs};
+pub use steady::STEADY_SHARE;
+pub use summary::LegSummary;
 
 pub use crate::flight_check::{BoundExcess, LegVerification, flyable, verify_leg};
 use crate::problem::{Bound, OcpProblem, Scalar};

@@ -2,6 +2,8 @@
 //! line, the refinement re-solve of a leg whose flight misses its end, and the solution
 //! with its verification and summary.
 
+use super::steady::Steady;
+use super::summary::summarize;
 use super::*;
 
 /// ε of the control penalty ε·∫((α̇/0.1)² + (μ̇/0.1)²) d(t/t_f) added to t_f/100 s (the
@@ -62,6 +64,10 @@ pub struct LegOptions {
     /// started from its own solution; the re-solve is kept when it converges to the same
     /// optimum (t_f within 1 %) with a smaller end error. None: off.
     pub refine_above_m: Option<f64>,
+    /// With a converged coarse start: consecutive intervals of the real mesh (and of the
+    /// refinement's) merged in pairs where the coarse solution flies steadily
+    /// (`STEADY_SHARE`): a long cruise needs fewer nodes than the manoeuvres at its ends.
+    pub merge_steady: bool,
     pub sqp: SqpSettings,
     /// Solve each mesh by the interior-point method (`crate::ipm`) instead of the SQP,
     /// falling back to the SQP where it fails.
@@ -83,6 +89,7 @@ impl Default for LegOptions {
             // the random study out of a worse optimum (100.22 s instead of 102.31 s).
             coarse_start_interval_s: Some(COARSE_START_S),
             refine_above_m: Some(REFINE_ABOVE_M),
+            merge_steady: true,
             interior_point: Some(crate::ipm::IpmSettings::default()),
             sqp: SqpSettings {
                 control_penalty: LEG_CONTROL_PENALTY.to_vec(),
@@ -162,15 +169,6 @@ impl LegOptions {
     }
 }
 
-/// The flight's character, for reports: the optimal legs dive, ride V_max, climb at the end.
-#[derive(Debug, Clone, Copy)]
-pub struct LegSummary {
-    pub min_altitude_below_start_m: f64,
-    pub max_speed_mps: f64,
-    pub full_throttle_share: f64,
-    pub end_speed_mps: f64,
-}
-
 #[derive(Debug, Clone)]
 pub struct LegSolution {
     pub gpm: GpmSolution,
@@ -200,26 +198,6 @@ impl LegSolution {
 
     pub fn is_converged(&self) -> bool {
         self.status().0 == "converged"
-    }
-}
-
-fn summarize(leg: &AircraftLeg, d: &Trajectory) -> LegSummary {
-    let mut hmin = f64::INFINITY;
-    let mut vmax: f64 = 0.0;
-    let mut full = 0.0;
-    for i in 0..d.t.len() {
-        hmin = hmin.min(d.x[i][H]);
-        vmax = vmax.max(d.x[i][V]);
-        if i + 1 < d.t.len() && d.u[i][2] >= 0.99 {
-            full += d.t[i + 1] - d.t[i];
-        }
-    }
-    let tf = d.t[d.t.len() - 1];
-    LegSummary {
-        min_altitude_below_start_m: leg.start.h - hmin,
-        max_speed_mps: vmax,
-        full_throttle_share: if tf > 0.0 { full / tf } else { 0.0 },
-        end_speed_mps: d.x[d.x.len() - 1][V],
     }
 }
 
@@ -277,6 +255,9 @@ pub fn solve_leg(
 struct Started {
     leg: AircraftLeg,
     mesh: Mesh,
+    /// Intervals of the uniform mesh the real one came from.
+    uniform_intervals: usize,
+    steady: Option<Steady>,
     first: Guess,
     coarse: Option<GpmSolution>,
 }
@@ -304,7 +285,9 @@ impl Started {
             margin_m: opts.obstacle_margin_m,
         };
         let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
-        let mesh = opts.mesh_for(duration);
+        let mut mesh = opts.mesh_for(duration);
+        let uniform_intervals = mesh.intervals();
+        let mut steady = None;
         let mut first = guess.to_guess();
         let mut coarse = None;
         // The coarse start has no rows between the nodes: it only has to give the real mesh a
@@ -330,6 +313,15 @@ impl Started {
             if cm.intervals() < mesh.intervals() {
                 let c = coarse_opts.solve_mesh(&leg, &cm, &first, &fast);
                 if c.status.is_converged() {
+                    if opts.merge_steady {
+                        let st = Steady::of(&leg, &c);
+                        mesh = st.merge(mesh);
+                        tracing::debug!(
+                            "steady stretches merged: {} intervals instead of {uniform_intervals}",
+                            mesh.intervals()
+                        );
+                        steady = Some(st);
+                    }
                     let r = c.resample(1.0);
                     first = Guess {
                         t: r.t,
@@ -343,6 +335,8 @@ impl Started {
         Started {
             leg,
             mesh,
+            uniform_intervals,
+            steady,
             first,
             coarse,
         }
@@ -361,6 +355,8 @@ impl Started {
         let Started {
             mut leg,
             mesh,
+            uniform_intervals,
+            steady,
             first,
             coarse,
         } = self;
@@ -402,10 +398,15 @@ impl Started {
                 verification.end_position_error_m,
                 verification.failures
             );
+            // 1.5× the uniform mesh's intervals, the steady stretches merged again.
             let fine = Mesh::uniform(
-                (mesh.intervals() as f64 * 1.5).ceil() as usize,
+                (uniform_intervals as f64 * 1.5).ceil() as usize,
                 opts.points_per_interval,
             );
+            let fine = match &steady {
+                Some(st) => st.merge(fine),
+                None => fine,
+            };
             // Also one more point per gap where the polynomials are bounded: what a leg fails on
             // the flown checks is most often α between those points.
             let finer = SqpSettings {

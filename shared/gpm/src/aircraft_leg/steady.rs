@@ -1,0 +1,71 @@
+//! The steady stretches of a leg: where its coarse solution holds the rates α̇, μ̇ near zero
+//! and the throttle near constant (a cruise), the real mesh's intervals are merged in pairs,
+//! since a polynomial of the same degree follows a steady flight over twice the time; the
+//! manoeuvres keep the mesh they had (decision 0029).
+
+use super::*;
+
+/// A stretch of a leg is steady where its coarse solution keeps α̇ and μ̇ within this share
+/// of their bounds and the throttle within this share of its range of constant, at every
+/// coarse node of an interval; there the real mesh's intervals are merged in pairs
+/// (`LegOptions::merge_steady`, decision 0029).
+pub const STEADY_SHARE: f64 = 0.05;
+
+/// Where a leg's coarse solution flies steadily (`STEADY_SHARE`): each coarse interval's
+/// span as fractions of its t_f, and whether it is steady.
+pub(super) struct Steady {
+    spans: Vec<(f64, f64, bool)>,
+}
+
+impl Steady {
+    pub(super) fn of(leg: &AircraftLeg, coarse: &GpmSolution) -> Steady {
+        let ub = leg.control_bounds();
+        let within = |v: f64, b: Bound| v.abs() <= STEADY_SHARE * b.hi.abs().min(b.lo.abs());
+        let spans = coarse
+            .intervals
+            .iter()
+            .map(|iv| {
+                let rates =
+                    iv.u.iter()
+                        .all(|u| within(u[0], ub[0]) && within(u[1], ub[1]));
+                let (lo, hi) =
+                    iv.u.iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+                            (a.min(u[2]), b.max(u[2]))
+                        });
+                let throttle = hi - lo <= STEADY_SHARE * (ub[2].hi - ub[2].lo);
+                (iv.t0 / coarse.t_f, iv.t1 / coarse.t_f, rates && throttle)
+            })
+            .collect();
+        Steady { spans }
+    }
+
+    /// `mesh` with each pair of consecutive intervals that lies wholly in steady coarse
+    /// intervals merged into one (the same mesh where there are none).
+    pub(super) fn merge(&self, mesh: Mesh) -> Mesh {
+        let steady = |a: f64, b: f64| {
+            self.spans
+                .iter()
+                .filter(|s| s.1 > a && s.0 < b)
+                .all(|s| s.2)
+        };
+        let k = mesh.intervals();
+        let (mut fractions, mut points) = (Vec::with_capacity(k), Vec::with_capacity(k));
+        let (mut at, mut i) = (0.0, 0);
+        while i < k {
+            let mut f = mesh.fractions[i];
+            if i + 1 < k
+                && mesh.points[i] == mesh.points[i + 1]
+                && steady(at, at + f + mesh.fractions[i + 1])
+            {
+                f += mesh.fractions[i + 1];
+                i += 1;
+            }
+            fractions.push(f);
+            points.push(mesh.points[i]);
+            at += f;
+            i += 1;
+        }
+        Mesh { fractions, points }
+    }
+}
