@@ -69,3 +69,33 @@ impl Steady {
         Mesh { fractions, points }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn steady(spans: &[(f64, f64, bool)]) -> Steady {
+        Steady {
+            spans: spans.to_vec(),
+        }
+    }
+
+    #[test]
+    fn pairs_merge_only_inside_steady_stretches() {
+        let st = steady(&[(0.0, 0.25, false), (0.25, 0.75, true), (0.75, 1.0, false)]);
+        let m = st.merge(Mesh::uniform(8, 5));
+        assert_eq!(m.intervals(), 6);
+        let f: Vec<f64> = m.fractions.iter().map(|f| f * 8.0).collect();
+        for (got, want) in f.iter().zip([1.0, 1.0, 2.0, 2.0, 1.0, 1.0]) {
+            assert!((got - want).abs() < 1e-12, "{f:?}");
+        }
+        assert!((m.fractions.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(m.points.iter().all(|&p| p == 5));
+        // A pair that reaches into an unsteady interval stays apart: sixths straddle 0.25.
+        let m = st.merge(Mesh::uniform(6, 5));
+        assert_eq!(m.intervals(), 5, "{:?}", m.fractions);
+        // Nothing steady: the same mesh.
+        let none = steady(&[(0.0, 0.5, false), (0.5, 1.0, false)]);
+        assert_eq!(none.merge(Mesh::uniform(7, 5)), Mesh::uniform(7, 5));
+    }
+}
