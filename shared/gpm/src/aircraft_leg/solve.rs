@@ -65,7 +65,7 @@ pub struct LegOptions {
     /// optimum (t_f within 1 %) with a smaller end error. None: off.
     pub refine_above_m: Option<f64>,
     /// With a converged coarse start: consecutive intervals of the real mesh (and of the
-    /// refinement's) merged in pairs where the coarse solution flies steadily
+    /// refinement's) merged, up to `STEADY_MERGE` into one, where the coarse solution flies steadily
     /// (`STEADY_SHARE`): a long cruise needs fewer nodes than the manoeuvres at its ends.
     pub merge_steady: bool,
     pub sqp: SqpSettings,

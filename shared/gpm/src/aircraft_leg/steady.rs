@@ -1,18 +1,23 @@
 //! The steady stretches of a leg: where its coarse solution holds the rates α̇, μ̇ near zero
-//! and the throttle near constant (a cruise), the real mesh's intervals are merged in pairs,
-//! since a polynomial of the same degree follows a steady flight over twice the time; the
-//! manoeuvres keep the mesh they had (decision 0029).
+//! and the throttle near constant (a cruise), the real mesh's intervals are merged up to three
+//! into one, since a polynomial of the same degree follows a steady flight over a longer
+//! time; the manoeuvres keep the mesh they had (decision 0029).
 
 use super::*;
 
 /// A stretch of a leg is steady where its coarse solution keeps α̇ and μ̇ within this share
 /// of their bounds and the throttle within this share of its range of constant, at every
-/// coarse node of an interval; there the real mesh's intervals are merged in pairs
+/// coarse node of an interval; there the real mesh's intervals are merged (`STEADY_MERGE`)
 /// (`LegOptions::merge_steady`, decision 0029).
 pub const STEADY_SHARE: f64 = 0.05;
 
 /// Where a leg's coarse solution flies steadily (`STEADY_SHARE`): each coarse interval's
 /// span as fractions of its t_f, and whether it is steady.
+/// Intervals of a steady stretch merged into one at most: on the 7 × 34 mission three
+/// solved its legs in 13.2 s summed against 13.96 s with pairs, the same t_f to 0.005 % and the
+/// same worst end error; four gained nothing more (decision 0029).
+pub const STEADY_MERGE: usize = 3;
+
 pub(super) struct Steady {
     spans: Vec<(f64, f64, bool)>,
 }
@@ -40,8 +45,8 @@ impl Steady {
         Steady { spans }
     }
 
-    /// `mesh` with each pair of consecutive intervals that lies wholly in steady coarse
-    /// intervals merged into one (the same mesh where there are none).
+    /// `mesh` with up to `STEADY_MERGE` consecutive intervals that lie wholly in steady
+    /// coarse intervals merged into one (the same mesh where there are none).
     pub(super) fn merge(&self, mesh: Mesh) -> Mesh {
         let steady = |a: f64, b: f64| {
             self.spans
@@ -54,12 +59,14 @@ impl Steady {
         let (mut at, mut i) = (0.0, 0);
         while i < k {
             let mut f = mesh.fractions[i];
-            if i + 1 < k
-                && mesh.points[i] == mesh.points[i + 1]
-                && steady(at, at + f + mesh.fractions[i + 1])
-            {
-                f += mesh.fractions[i + 1];
-                i += 1;
+            for _ in 1..STEADY_MERGE {
+                if i + 1 < k
+                    && mesh.points[i] == mesh.points[i + 1]
+                    && steady(at, at + f + mesh.fractions[i + 1])
+                {
+                    f += mesh.fractions[i + 1];
+                    i += 1;
+                }
             }
             fractions.push(f);
             points.push(mesh.points[i]);
@@ -81,16 +88,24 @@ mod tests {
     }
 
     #[test]
-    fn pairs_merge_only_inside_steady_stretches() {
+    fn intervals_merge_only_inside_steady_stretches() {
         let st = steady(&[(0.0, 0.25, false), (0.25, 0.75, true), (0.75, 1.0, false)]);
-        let m = st.merge(Mesh::uniform(8, 5));
-        assert_eq!(m.intervals(), 6);
-        let f: Vec<f64> = m.fractions.iter().map(|f| f * 8.0).collect();
-        for (got, want) in f.iter().zip([1.0, 1.0, 2.0, 2.0, 1.0, 1.0]) {
+        let in_twelfths = |m: &Mesh| -> Vec<f64> { m.fractions.iter().map(|f| f * 12.0).collect() };
+        // Twelfths: the six in the steady half become two of three each.
+        let m = st.merge(Mesh::uniform(12, 5));
+        let f = in_twelfths(&m);
+        assert_eq!(f.len(), 8, "{f:?}");
+        for (got, want) in f.iter().zip([1.0, 1.0, 1.0, 3.0, 3.0, 1.0, 1.0, 1.0]) {
             assert!((got - want).abs() < 1e-12, "{f:?}");
         }
         assert!((m.fractions.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         assert!(m.points.iter().all(|&p| p == 5));
+        // Eighths: three merged, the fourth left alone next to the unsteady end.
+        let m = st.merge(Mesh::uniform(8, 5));
+        let f: Vec<f64> = m.fractions.iter().map(|f| f * 8.0).collect();
+        for (got, want) in f.iter().zip([1.0, 1.0, 3.0, 1.0, 1.0, 1.0]) {
+            assert!((got - want).abs() < 1e-12, "{f:?}");
+        }
         // A pair that reaches into an unsteady interval stays apart: sixths straddle 0.25.
         let m = st.merge(Mesh::uniform(6, 5));
         assert_eq!(m.intervals(), 5, "{:?}", m.fractions);
