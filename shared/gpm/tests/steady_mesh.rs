@@ -29,7 +29,13 @@ fn a_long_cruise_is_solved_on_fewer_intervals_with_the_same_result() {
     };
     let uniform = solve_leg_si(&ac, &start, &end, &[], &uniform_opts);
     for (what, sol) in [("merged", &merged), ("uniform", &uniform)] {
+        // `converged` only when the flown trajectory passes every check (flyable).
         assert!(sol.is_converged(), "{what}: {:?}", sol.status());
+        assert!(
+            sol.verification.flyable(),
+            "{what}: {:?}",
+            sol.verification.failures
+        );
     }
     let (km, ku) = (merged.gpm.intervals.len(), uniform.gpm.intervals.len());
     assert!(

@@ -65,8 +65,9 @@ pub struct LegOptions {
     /// optimum (t_f within 1 %) with a smaller end error. None: off.
     pub refine_above_m: Option<f64>,
     /// With a converged coarse start: consecutive intervals of the real mesh (and of the
-    /// refinement's) merged, up to `STEADY_MERGE` into one, where the coarse solution flies steadily
-    /// (`STEADY_SHARE`): a long cruise needs fewer nodes than the manoeuvres at its ends.
+    /// refinement's) merged, up to `STEADY_MERGE` into one, where the coarse solution flies
+    /// steadily (`STEADY_SHARE`): a long cruise needs fewer nodes than the manoeuvres at its
+    /// ends.
     pub merge_steady: bool,
     pub sqp: SqpSettings,
     /// Solve each mesh by the interior-point method (`crate::ipm`) instead of the SQP,
@@ -354,9 +355,9 @@ impl Started {
     fn finish(self, obstacles: &[Obstacle], opts: &LegOptions) -> LegSolution {
         let Started {
             mut leg,
-            mesh,
+            mut mesh,
             uniform_intervals,
-            steady,
+            mut steady,
             first,
             coarse,
         } = self;
@@ -382,6 +383,11 @@ impl Started {
             .collect();
         if !missed.is_empty() && leg.obstacles.len() + missed.len() <= MAX_PATH {
             leg.obstacles.extend(missed);
+            // The coarse solve did not know these domes: its steady stretches may be where the
+            // detour around them goes, so the uniform mesh (and refinement) from here on.
+            if steady.take().is_some() {
+                mesh = Mesh::uniform(uniform_intervals, opts.points_per_interval);
+            }
             let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
             again.stats.absorb(&gpm.stats);
             gpm = again;

@@ -11,19 +11,24 @@ use super::*;
 /// (`LegOptions::merge_steady`, decision 0029).
 pub const STEADY_SHARE: f64 = 0.05;
 
-/// Where a leg's coarse solution flies steadily (`STEADY_SHARE`): each coarse interval's
-/// span as fractions of its t_f, and whether it is steady.
 /// Intervals of a steady stretch merged into one at most: on the 7 × 34 mission three
 /// solved its legs in 13.2 s summed against 13.96 s with pairs, the same t_f to 0.005 % and the
 /// same worst end error; four gained nothing more (decision 0029).
 pub const STEADY_MERGE: usize = 3;
 
+/// Where a leg's coarse solution flies steadily (`STEADY_SHARE`): each coarse interval's
+/// span as fractions of its t_f, and whether it is steady.
 pub(super) struct Steady {
     spans: Vec<(f64, f64, bool)>,
 }
 
 impl Steady {
+    /// The coarse solution's steady intervals; none when its t_f is not a positive number,
+    /// and an interval with a control that is not a number is not steady.
     pub(super) fn of(leg: &AircraftLeg, coarse: &GpmSolution) -> Steady {
+        if !(coarse.t_f.is_finite() && coarse.t_f > 0.0) {
+            return Steady { spans: Vec::new() };
+        }
         let ub = leg.control_bounds();
         let within = |v: f64, b: Bound| v.abs() <= STEADY_SHARE * b.hi.abs().min(b.lo.abs());
         let spans = coarse
@@ -39,20 +44,24 @@ impl Steady {
                             (a.min(u[2]), b.max(u[2]))
                         });
                 let throttle = hi - lo <= STEADY_SHARE * (ub[2].hi - ub[2].lo);
-                (iv.t0 / coarse.t_f, iv.t1 / coarse.t_f, rates && throttle)
+                let numbers = !iv.u.is_empty() && iv.u.iter().all(|u| u[2].is_finite());
+                (
+                    iv.t0 / coarse.t_f,
+                    iv.t1 / coarse.t_f,
+                    rates && throttle && numbers,
+                )
             })
             .collect();
         Steady { spans }
     }
 
     /// `mesh` with up to `STEADY_MERGE` consecutive intervals that lie wholly in steady
-    /// coarse intervals merged into one (the same mesh where there are none).
+    /// coarse intervals merged into one (the same mesh where there are none). A stretch no
+    /// coarse interval covers is not steady.
     pub(super) fn merge(&self, mesh: Mesh) -> Mesh {
         let steady = |a: f64, b: f64| {
-            self.spans
-                .iter()
-                .filter(|s| s.1 > a && s.0 < b)
-                .all(|s| s.2)
+            let mut over = self.spans.iter().filter(|s| s.1 > a && s.0 < b).peekable();
+            over.peek().is_some() && over.all(|s| s.2)
         };
         let k = mesh.intervals();
         let (mut fractions, mut points) = (Vec::with_capacity(k), Vec::with_capacity(k));
@@ -103,14 +112,16 @@ mod tests {
         // Eighths: three merged, the fourth left alone next to the unsteady end.
         let m = st.merge(Mesh::uniform(8, 5));
         let f: Vec<f64> = m.fractions.iter().map(|f| f * 8.0).collect();
+        assert_eq!(f.len(), 6, "{f:?}");
         for (got, want) in f.iter().zip([1.0, 1.0, 3.0, 1.0, 1.0, 1.0]) {
             assert!((got - want).abs() < 1e-12, "{f:?}");
         }
-        // A pair that reaches into an unsteady interval stays apart: sixths straddle 0.25.
+        // Intervals that reach into an unsteady one stay apart: sixths straddle 0.25.
         let m = st.merge(Mesh::uniform(6, 5));
         assert_eq!(m.intervals(), 5, "{:?}", m.fractions);
-        // Nothing steady: the same mesh.
+        // Nothing steady, or nothing known: the same mesh.
         let none = steady(&[(0.0, 0.5, false), (0.5, 1.0, false)]);
         assert_eq!(none.merge(Mesh::uniform(7, 5)), Mesh::uniform(7, 5));
+        assert_eq!(steady(&[]).merge(Mesh::uniform(7, 5)), Mesh::uniform(7, 5));
     }
 }
