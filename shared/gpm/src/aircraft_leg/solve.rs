@@ -256,8 +256,8 @@ pub fn solve_leg(
 struct Started {
     leg: AircraftLeg,
     mesh: Mesh,
-    /// Intervals of the uniform mesh the real one came from.
-    uniform_intervals: usize,
+    /// The uniform mesh the real one came from (the same without steady stretches).
+    uniform: Mesh,
     steady: Option<Steady>,
     first: Guess,
     coarse: Option<GpmSolution>,
@@ -286,8 +286,8 @@ impl Started {
             margin_m: opts.obstacle_margin_m,
         };
         let duration = opts.mesh_duration_s.unwrap_or(guess.duration_s());
-        let mut mesh = opts.mesh_for(duration);
-        let uniform_intervals = mesh.intervals();
+        let uniform = opts.mesh_for(duration);
+        let mut mesh = uniform.clone();
         let mut steady = None;
         let mut first = guess.to_guess();
         let mut coarse = None;
@@ -318,8 +318,9 @@ impl Started {
                         let st = Steady::of(&leg, &c);
                         mesh = st.merge(mesh);
                         tracing::debug!(
-                            "steady stretches merged: {} intervals instead of {uniform_intervals}",
-                            mesh.intervals()
+                            "steady stretches merged: {} intervals instead of {}",
+                            mesh.intervals(),
+                            uniform.intervals()
                         );
                         steady = Some(st);
                     }
@@ -336,7 +337,7 @@ impl Started {
         Started {
             leg,
             mesh,
-            uniform_intervals,
+            uniform,
             steady,
             first,
             coarse,
@@ -356,7 +357,7 @@ impl Started {
         let Started {
             mut leg,
             mut mesh,
-            uniform_intervals,
+            uniform,
             mut steady,
             first,
             coarse,
@@ -386,7 +387,7 @@ impl Started {
             // The coarse solve did not know these domes: its steady stretches may be where the
             // detour around them goes, so the uniform mesh (and refinement) from here on.
             if steady.take().is_some() {
-                mesh = Mesh::uniform(uniform_intervals, opts.points_per_interval);
+                mesh = uniform.clone();
             }
             let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
             again.stats.absorb(&gpm.stats);
@@ -406,7 +407,7 @@ impl Started {
             );
             // 1.5× the uniform mesh's intervals, the steady stretches merged again.
             let fine = Mesh::uniform(
-                (uniform_intervals as f64 * 1.5).ceil() as usize,
+                (uniform.intervals() as f64 * 1.5).ceil() as usize,
                 opts.points_per_interval,
             );
             let fine = match &steady {

@@ -67,15 +67,14 @@ impl Steady {
         let (mut fractions, mut points) = (Vec::with_capacity(k), Vec::with_capacity(k));
         let (mut at, mut i) = (0.0, 0);
         while i < k {
-            let mut f = mesh.fractions[i];
-            for _ in 1..STEADY_MERGE {
-                if i + 1 < k
-                    && mesh.points[i] == mesh.points[i + 1]
-                    && steady(at, at + f + mesh.fractions[i + 1])
-                {
-                    f += mesh.fractions[i + 1];
-                    i += 1;
-                }
+            let (mut f, mut taken) = (mesh.fractions[i], 1);
+            while taken < STEADY_MERGE
+                && i + 1 < k
+                && mesh.points[i] == mesh.points[i + 1]
+                && steady(at, at + f + mesh.fractions[i + 1])
+            {
+                f += mesh.fractions[i + 1];
+                (i, taken) = (i + 1, taken + 1);
             }
             fractions.push(f);
             points.push(mesh.points[i]);
