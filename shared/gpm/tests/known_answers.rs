@@ -273,3 +273,54 @@ fn unit_speed_min_time_turn() {
         );
     }
 }
+
+/// The brachistochrone given at most 1 s, where the fastest descent takes 1.80 s: no
+/// trajectory exists, and the SQP gives up well before its iteration limit instead of
+/// spending every iteration on it.
+struct HurriedBrachistochrone;
+impl OcpProblem for HurriedBrachistochrone {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_controls(&self) -> usize {
+        1
+    }
+    fn dynamics<S: Scalar>(&self, x: &[S], u: &[S], dx: &mut [S]) {
+        Brachistochrone.dynamics(x, u, dx)
+    }
+    fn state_bounds(&self) -> Vec<Bound> {
+        Brachistochrone.state_bounds()
+    }
+    fn control_bounds(&self) -> Vec<Bound> {
+        Brachistochrone.control_bounds()
+    }
+    fn tf_bound(&self) -> Bound {
+        Bound::new(0.1, 1.0)
+    }
+    fn initial_state(&self) -> Vec<Option<f64>> {
+        Brachistochrone.initial_state()
+    }
+    fn final_state(&self) -> Vec<Option<f64>> {
+        Brachistochrone.final_state()
+    }
+}
+
+#[test]
+fn sqp_gives_up_on_an_infeasible_problem_before_its_iteration_limit() {
+    let g = line_guess(&[0.0, 10.0, 0.0], &[10.0, 5.0, 9.9], &[1.0], 1.0);
+    let s = SqpSettings {
+        mirror_negative_curvature: true,
+        ..Default::default()
+    };
+    let sol = solve(&HurriedBrachistochrone, &Mesh::uniform(4, 10), &g, &s);
+    eprintln!(
+        "{:?} after {} QPs (limit {})",
+        sol.status, sol.stats.qps, s.max_qps
+    );
+    assert!(
+        matches!(sol.status, uavmp_gpm::SolveStatus::SolverFailed { .. }),
+        "{:?}",
+        sol.status
+    );
+    assert!(sol.stats.qps < s.max_qps, "{} QPs", sol.stats.qps);
+}

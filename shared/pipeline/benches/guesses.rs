@@ -75,6 +75,14 @@ struct Args {
 }
 
 fn main() {
+    // The solver's `tracing` events on stderr: RUST_LOG=uavmp_gpm=debug shows each iteration.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .try_init();
     let a = <Args as clap::Parser>::parse();
     let only = a.only.clone().unwrap_or_default();
     let per_class = a.per_class;

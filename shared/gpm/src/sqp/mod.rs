@@ -93,6 +93,9 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     };
     let (gamma_th, gamma_f, delta, s_th, s_f, eta) = (1e-5, 1e-5, 1.0, 1.1, 2.3, 1e-4);
     let mut status = SolveStatus::IterationLimit;
+    // The least violation so far and the iteration it was reached at (`STALLED_QPS`).
+    let (mut least, mut least_at) = (res.theta_inf(), 0usize);
+
     while stats.qps < s.max_qps {
         let lins = tr.linearize(&it.z);
         let (qp, path_rows, between_ids) = tr.build_qp(&it, &lins, &res, s, false);
@@ -336,11 +339,31 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             status = SolveStatus::Converged;
             break;
         }
+        if viol < (1.0 - STALL_DECREASE) * least {
+            (least, least_at) = (viol, stats.qps);
+        }
+        if least > s.violation_tol && stats.qps - least_at >= STALLED_QPS {
+            // Not shown to be infeasible (docs/specification.md): the SQP gave up.
+            status = SolveStatus::SolverFailed {
+                reason: format!(
+                    "the SQP gave up: its constraint violation has stayed above {least:.2e} (scaled) for {STALLED_QPS} iterations"
+                ),
+            };
+            break;
+        }
     }
     stats.final_violation = res.theta_inf();
     stats.time_s = start.elapsed().as_secs_f64();
     extract(&tr, &it.z, status, stats)
 }
+
+/// The SQP gives up when its constraint violation, never yet within
+/// the tolerance, has not fallen by `STALL_DECREASE` below the least so far for
+/// `STALLED_QPS` iterations (decision 0030: on the 38 legs × 5 guesses of `--bench guesses
+/// -- --per-class 5` the SQPs that converged went at most 65 iterations without such a fall,
+/// those that did not 141–150, i.e. to the limit, at up to 28 s each on a real mesh).
+const STALLED_QPS: usize = 100;
+const STALL_DECREASE: f64 = 0.01;
 
 pub(crate) fn extract<P: OcpProblem>(
     tr: &Transcription<P>,
