@@ -19,7 +19,10 @@ on CasADi's own evaluation of the expression graph. The generated code is compil
 are reported apart from the solve times.
 
 One JSON line per leg is appended to the output file as soon as the leg is done, so that the
-bench can go on after a crash of this process (it starts it again after the last leg written).
+bench can go on after a crash of this process. With --serve it solves the legs whose indices
+arrive on stdin, one at a time, and answers "done <index>" on stdout after each: the bench
+times its own solver right before and after each leg (it starts the process again after a
+crash, for the next leg).
 """
 
 import argparse
@@ -392,6 +395,8 @@ def main():
     ap.add_argument("--build", required=True)
     ap.add_argument("--start", type=int, default=0, help="first leg index to solve")
     ap.add_argument("--stop", type=int, default=None, help="solve legs before this index only")
+    ap.add_argument("--serve", action="store_true",
+                    help="solve the legs whose indices arrive on stdin, one per line")
     a = ap.parse_args()
     with open(a.legs) as f:
         data = json.load(f)
@@ -401,36 +406,52 @@ def main():
         f"constraint tolerance {constr_tol if constr_tol is not None else 'default'}")
     cache = {}
     out = open(a.out, "a")
-    for li, leg in enumerate(data["legs"]):
-        if li < a.start or (a.stop is not None and li >= a.stop):
-            continue
-        row = {"index": li, "name": leg["name"], "guesses": [], "setup": {}}
-        try:
-            for gi, guess in enumerate(leg["guesses"]):
-                t = Transcription(leg["aircraft"], len(guess["domes"]), n, m)
-                if t.key() not in cache:
-                    cache[t.key()] = Solvers(t, a.build, constr_tol)
-                    row["setup"][t.key()] = {"domes": t.n_domes, **cache[t.key()].setup}
-                sv = cache[t.key()]
-                res = {}
-                for kind in SOLVERS:
-                    try:
-                        res[kind] = solve_one(sv, kind, leg, guess)
-                    except Exception as e:
-                        res[kind] = {"status": "error", "success": False,
-                                     "error": f"{type(e).__name__}: {e}"}
-                    r = res[kind]
-                    log(f"{leg['name']} guess {gi} {kind}: {r.get('status')} "
-                        f"{r.get('ms', float('nan')):.0f} ms, {r.get('iterations', '-')} it, "
-                        f"t_f {r.get('t_f', float('nan')):.3f}")
-                row["guesses"].append(res)
-        except Exception as e:
-            row["error"] = f"{type(e).__name__}: {e}"
-            log(f"{leg['name']}: {row['error']}\n{traceback.format_exc()}")
+
+    def write(row):
         out.write(json.dumps(finite(row), allow_nan=False) + "\n")
         out.flush()
+
+    if a.serve:
+        # One leg index per line on stdin, "done <index>" on stdout once its row is written:
+        # the bench times its own solver right before and after each leg.
+        for line in sys.stdin:
+            li = int(line)
+            write(solve_row(li, data["legs"][li], cache, a.build, constr_tol, n, m))
+            print(f"done {li}", flush=True)
+    else:
+        for li, leg in enumerate(data["legs"]):
+            if li < a.start or (a.stop is not None and li >= a.stop):
+                continue
+            write(solve_row(li, leg, cache, a.build, constr_tol, n, m))
     out.close()
 
+
+def solve_row(li, leg, cache, build, constr_tol, n, m):
+    """Every solver from every guess of one leg: its result row."""
+    row = {"index": li, "name": leg["name"], "guesses": [], "setup": {}}
+    try:
+        for gi, guess in enumerate(leg["guesses"]):
+            t = Transcription(leg["aircraft"], len(guess["domes"]), n, m)
+            if t.key() not in cache:
+                cache[t.key()] = Solvers(t, build, constr_tol)
+                row["setup"][t.key()] = {"domes": t.n_domes, **cache[t.key()].setup}
+            sv = cache[t.key()]
+            res = {}
+            for kind in SOLVERS:
+                try:
+                    res[kind] = solve_one(sv, kind, leg, guess)
+                except Exception as e:
+                    res[kind] = {"status": "error", "success": False,
+                                 "error": f"{type(e).__name__}: {e}"}
+                r = res[kind]
+                log(f"{leg['name']} guess {gi} {kind}: {r.get('status')} "
+                    f"{r.get('ms', float('nan')):.0f} ms, {r.get('iterations', '-')} it, "
+                    f"t_f {r.get('t_f', float('nan')):.3f}")
+            row["guesses"].append(res)
+    except Exception as e:
+        row["error"] = f"{type(e).__name__}: {e}"
+        log(f"{leg['name']}: {row['error']}\n{traceback.format_exc()}")
+    return row
 
 if __name__ == "__main__":
     main()

@@ -2,6 +2,7 @@
 //! shared/experiments/peer/casadi_legs.py, and each solver's result checked by our flown check.
 
 use super::*;
+use std::io::{BufRead, BufReader, Write};
 
 /// The CasADi release installed into the venv (its PyPI wheel ships the FATROP and IPOPT
 /// plugins; the bench checks both before it starts).
@@ -136,64 +137,87 @@ pub(crate) fn legs_json(legs: &[Leg], a: &Args, margin_m: f64) -> Value {
     })
 }
 
-/// Runs casadi_legs.py over the legs; after a crash of the process it starts again after
-/// the last leg written, that leg marked as lost. Returns one result row per leg (None
-/// where none came back) and the seconds the Python side took.
+/// Runs casadi_legs.py as a server (`--serve`) and has it solve the legs one at a time,
+/// calling `ours(i)` (which times our solve of leg i, in ms) right before and right after
+/// leg i's CasADi solves, so that both sides of a leg run within the same few seconds of a
+/// machine whose speed drifts. After a crash of the process the leg it was solving is
+/// marked as lost and the process started again for the next one. Returns one result row
+/// per leg (None where none came back), our two timings of each leg, and the seconds the
+/// Python side took.
 pub(crate) fn run_python(
     py: &Path,
     legs_file: &Path,
     results_file: &Path,
     build: &Path,
     n_legs: usize,
-) -> (Vec<Option<Value>>, f64) {
+    mut ours: impl FnMut(usize) -> f64,
+) -> (Vec<Option<Value>>, Vec<(f64, f64)>, f64) {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("peer/casadi_legs.py");
     let _ = std::fs::remove_file(results_file);
-    let t0 = Instant::now();
-    let mut rows: Vec<Option<Value>> = vec![None; n_legs];
-    let mut next = 0;
-    let mut attempts = 0;
-    while next < n_legs && attempts <= n_legs {
-        attempts += 1;
-        let status = Command::new(py)
-            .arg(&script)
-            .arg("--legs")
-            .arg(legs_file)
-            .arg("--out")
-            .arg(results_file)
-            .arg("--build")
-            .arg(build)
-            .arg("--start")
-            .arg(next.to_string())
-            // FATROP's CasADi interface writes a file into the working directory.
-            .current_dir(build)
-            .stdout(Stdio::inherit())
-            .stderr(Stdio::inherit())
-            .status();
-        let text = std::fs::read_to_string(results_file).unwrap_or_default();
-        for line in text.lines() {
-            if let Ok(v) = serde_json::from_str::<Value>(line)
-                && let Some(i) = v["index"].as_u64().map(|i| i as usize)
-                && i < n_legs
-            {
-                rows[i] = Some(v);
-            }
+    let mut py_s = 0.0;
+    let mut lost = vec![None; n_legs];
+    let mut timings = Vec::with_capacity(n_legs);
+    let mut server: Option<(std::process::Child, std::process::ChildStdin, Lines)> = None;
+    for i in 0..n_legs {
+        if server.is_none() {
+            server = Command::new(py)
+                .arg(&script)
+                .arg("--legs")
+                .arg(legs_file)
+                .arg("--out")
+                .arg(results_file)
+                .arg("--build")
+                .arg(build)
+                .arg("--serve")
+                // FATROP's CasADi interface writes a file into the working directory.
+                .current_dir(build)
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::inherit())
+                .spawn()
+                .map_err(|e| eprintln!("peer: cannot start casadi_legs.py: {e}"))
+                .ok()
+                .and_then(|mut c| {
+                    let stdin = c.stdin.take()?;
+                    let stdout = BufReader::new(c.stdout.take()?).lines();
+                    Some((c, stdin, stdout))
+                });
         }
-        next = rows.iter().rposition(|r| r.is_some()).map_or(0, |i| i + 1);
-        match status {
-            Ok(s) if s.success() => break,
-            other => {
-                eprintln!("peer: casadi_legs.py ended with {other:?}; leg {next} lost");
-                if next < n_legs {
-                    rows[next] = Some(
-                        json!({ "index": next, "error": format!("python process ended: {other:?}") }),
-                    );
-                    next += 1;
-                }
-            }
+        let before = ours(i);
+        let t0 = Instant::now();
+        let done = server.as_mut().is_some_and(|(_, stdin, stdout)| {
+            let sent = writeln!(stdin, "{i}").and_then(|_| stdin.flush()).is_ok();
+            // Solver output on stdout is skipped; only the answer for this leg counts.
+            let answer = format!("done {i}");
+            sent && stdout.map_while(Result::ok).any(|l| l == answer)
+        });
+        py_s += t0.elapsed().as_secs_f64();
+        if !done {
+            let status = server.take().map(|(mut c, _, _)| c.wait());
+            eprintln!("peer: casadi_legs.py ended with {status:?} on leg {i}; that leg is lost");
+            lost[i] =
+                Some(json!({ "index": i, "error": format!("python process ended: {status:?}") }));
+        }
+        timings.push((before, ours(i)));
+    }
+    if let Some((mut c, stdin, _)) = server {
+        drop(stdin);
+        let _ = c.wait();
+    }
+    let mut rows = lost;
+    let text = std::fs::read_to_string(results_file).unwrap_or_default();
+    for line in text.lines() {
+        if let Ok(v) = serde_json::from_str::<Value>(line)
+            && let Some(i) = v["index"].as_u64().map(|i| i as usize)
+            && i < n_legs
+        {
+            rows[i] = Some(v);
         }
     }
-    (rows, t0.elapsed().as_secs_f64())
+    (rows, timings, py_s)
 }
+
+type Lines = std::io::Lines<BufReader<std::process::ChildStdout>>;
 
 /// One CasADi solver's result on a leg: the better of its starts (converged first, then
 /// shorter t_f), times and iterations summed over the starts, and our flown check of it.

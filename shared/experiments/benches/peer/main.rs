@@ -10,16 +10,18 @@
 //! `uavmp_gpm::hand_made_hard_legs` and K seeded legs per kind of `uavmp_paths::hard` (default 4).
 //! Each leg is solved by ours
 //! (`uavmp_gpm::solve_leg_si`, default `LegOptions`, from the straight-line guess SI), then
-//! all legs by shared/experiments/peer/casadi_legs.py in a venv under the target directory
+//! by shared/experiments/peer/casadi_legs.py in a venv under the target directory
 //! (`target/tmp/peer-venv`, CasADi pinned to `CASADI_VERSION` from PyPI): the same problem by
 //! direct multiple shooting (N intervals, RK4, piecewise-constant controls) with FATROP and
 //! IPOPT on generated C code and IPOPT on CasADi's own evaluation. Both sides start from the
 //! same straight-line guess and from both turn directions when the course change exceeds
 //! 135° (keeping the better; the times add up): the CasADi side solves both in full, ours
 //! both on its coarse mesh and the better on the real mesh (`solve_leg_si`, decision 0028).
-//! Ours is timed before
-//! and after the CasADi side and its time is the mean of the two, so that a drift of the
-//! machine's speed during the run cancels in the ratio as far as it is linear. The trajectory each
+//! Ours solves every leg once first (its result; with `--guess ci` also the guess CasADi starts
+//! from), then casadi_legs.py serves the legs one at a time and ours is timed again right
+//! before and right after CasADi's solves of each leg; its time is the mean of those two, so
+//! that a drift of the machine's speed cancels in each leg's ratio as far as it is linear
+//! over those few seconds. The trajectory each
 //! CasADi solver returns is flown by our own check (`flight_check::verify_flight`, its
 //! control history held piecewise constant over the N intervals), so "flyable" means the same
 //! on both sides. `--guess ci`: ours as `uavmp plan` solves a leg (from the CBC path,
@@ -174,7 +176,7 @@ fn main() {
     let margin = opts.obstacle_margin_m;
     let mut legs = legs_of(&a);
     eprintln!(
-        "peer: {} legs ({}, from {}), ours, then casadi {CASADI_VERSION} (N = {}, {} RK4 step(s)), then ours again",
+        "peer: {} legs ({}, from {}), ours, then leg by leg ours, casadi {CASADI_VERSION} (N = {}, {} RK4 step(s)) and ours again",
         legs.len(),
         a.legs,
         a.guess.to_uppercase(),
@@ -252,23 +254,27 @@ fn main() {
     let ours_s = run_t0.elapsed().as_secs_f64();
 
     let results_file = work.join("results.jsonl");
-    let (rows, py_s) = run_python(&py, &legs_file, &results_file, &build, legs.len());
-
-    // Ours again, the same solves, after the CasADi side: this VM's speed drifts by tens of
-    // per cent within minutes (docs/benchmarks.md), and ours ran before theirs.
-    let again_t0 = Instant::now();
-    for (l, o) in legs.iter().zip(&mut ours) {
-        let t0 = Instant::now();
-        let t_f = solve_ours(l).0.gpm.t_f;
-        o.after_ms = t0.elapsed().as_secs_f64() * 1e3;
-        if (t_f - o.t_f).abs() > 1e-9 * o.t_f.abs().max(1.0) {
-            eprintln!(
-                "peer: ours {} gave t_f {t_f} the second time, {} the first",
-                l.name, o.t_f
-            );
-        }
+    // Ours again on each leg right before and right after CasADi's solves of it: this VM's
+    // speed drifts by tens of per cent within minutes (docs/benchmarks.md).
+    let mut again_s = 0.0;
+    let (rows, timings, py_s) =
+        run_python(&py, &legs_file, &results_file, &build, legs.len(), |i| {
+            let t0 = Instant::now();
+            let t_f = solve_ours(&legs[i]).0.gpm.t_f;
+            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            again_s += ms / 1e3;
+            if (t_f - ours[i].t_f).abs() > 1e-9 * ours[i].t_f.abs().max(1.0) {
+                eprintln!(
+                    "peer: ours {} gave t_f {t_f} again, {} the first time",
+                    legs[i].name, ours[i].t_f
+                );
+            }
+            ms
+        });
+    for (o, (before, after)) in ours.iter_mut().zip(timings) {
+        (o.before_ms, o.after_ms) = (before, after);
     }
-    let ours_s = ours_s + again_t0.elapsed().as_secs_f64();
+    let ours_s = ours_s + again_s;
 
     // One-off costs of the CasADi side: building each solver (code generation + cc).
     println!(

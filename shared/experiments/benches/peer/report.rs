@@ -63,7 +63,7 @@ pub(crate) fn summarize(name: &str, rs: &[&Record]) {
             .collect()
     };
     println!(
-        "  {:<10} (the mean of two timings: median {} ms before the CasADi side, {} ms after)",
+        "  {:<10} (the mean of two timings: median {} ms right before CasADi's solves of each leg, {} ms right after)",
         "",
         opt(median(&mut side(|o| o.before_ms)), 0),
         opt(median(&mut side(|o| o.after_ms)), 0)
