@@ -1,13 +1,13 @@
 //! The aircraft leg: generic dynamics against the model crate's f64 derivative, exact
 //! derivatives against finite differences, and two of the article's legs solved from SI
-//! and verified by integration (the other six run in `benches/legs.rs`), and the mesh
-//! refinement of a leg whose verified end point misses.
+//! and verified by integration (the other six run in `benches/legs.rs`), the mesh
+//! refinement of a leg whose verified end point misses, and a leg without a trajectory.
 
 use proptest::prelude::*;
 use uavmp_gpm::aircraft_leg::{AircraftLeg, aircraft_dynamics, end_course_candidates};
 use uavmp_gpm::transcription::{Mesh, Transcription};
-use uavmp_gpm::{LegOptions, article_legs, solve_leg_si, straight_line_guess};
-use uavmp_model::Aircraft;
+use uavmp_gpm::{LegOptions, SolveStatus, article_legs, solve_leg_si, straight_line_guess};
+use uavmp_model::{Aircraft, Obstacle};
 
 #[allow(clippy::needless_range_loop)]
 mod derivatives_common {
@@ -153,4 +153,35 @@ fn a_leg_whose_end_point_misses_is_solved_again_on_a_finer_mesh() {
     );
     // Same optimum within the discretisation's spread (docs/prototype-notes.md: ~0.05 s).
     assert!((refined.gpm.t_f - plain.gpm.t_f).abs() < 0.5);
+}
+
+#[test]
+fn a_leg_that_fails_on_its_coarse_mesh_gets_no_sqp_on_its_real_mesh() {
+    // UAV1 entry1 → T5 with a dome over its end point: no trajectory reaches the end.
+    let l = &article_legs()[0];
+    let dome = Obstacle {
+        x_m: l.end.x,
+        y_m: l.end.y,
+        z_m: 0.0,
+        radius_m: l.end.h + 2000.0,
+    };
+    let s = solve_leg_si(
+        &l.aircraft,
+        &l.start,
+        &l.end,
+        &[dome],
+        &LegOptions::default(),
+    );
+    let st = &s.gpm.stats;
+    // The coarse mesh failed, its SQP included (elastic QPs are the SQP's alone)…
+    assert!(st.coarse_qps > 0 && st.elastic_qps > 0, "{st:?}");
+    // …and the real mesh's failure is the interior point's own: an SQP after it would have
+    // put its own status (the iteration limit, or that it gave up or found the violation
+    // irreducible) in its place.
+    match &s.gpm.status {
+        SolveStatus::SolverFailed { reason } => {
+            assert!(reason.contains("interior-point"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
 }

@@ -85,3 +85,13 @@ pub fn straight_line_guess(start: &StateRad, end: &StateRad, end_course: f64) ->
         controls: Some(vec![[0.0, 0.0, 0.5]; k + 1]),
     }
 }
+
+/// A guess from a solution: its ≤ 1-s resampling.
+pub(super) fn own_guess(sol: &GpmSolution) -> Guess {
+    let r = sol.resample(1.0);
+    Guess {
+        t: r.t,
+        x: r.x,
+        u: Some(r.u),
+    }
+}

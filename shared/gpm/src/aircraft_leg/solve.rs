@@ -2,6 +2,7 @@
 //! line, the refinement re-solve of a leg whose flight misses its end, and the solution
 //! with its verification and summary.
 
+use super::guess::own_guess;
 use super::steady::Steady;
 use super::summary::summarize;
 use super::*;
@@ -112,14 +113,16 @@ impl LegOptions {
         }
     }
 
-    /// One mesh solved by the chosen method: the interior point when set (the SQP where it
-    /// fails: the SQP's statistics then include the interior point's), else the SQP.
+    /// One mesh solved by the chosen method: the interior point when set (with `sqp_after`
+    /// the SQP where it fails: the SQP's statistics then include the interior point's), else
+    /// the SQP.
     fn solve_mesh(
         &self,
         leg: &AircraftLeg,
         mesh: &Mesh,
         guess: &Guess,
         s: &SqpSettings,
+        sqp_after: bool,
     ) -> GpmSolution {
         let Some(o) = &self.interior_point else {
             return solve(leg, mesh, guess, s);
@@ -155,10 +158,10 @@ impl LegOptions {
                 ipm = free;
             }
         }
-        tracing::debug!(
-            "interior point did not converge ({:?}); SQP instead",
-            ipm.status
-        );
+        if !sqp_after {
+            return ipm;
+        }
+        tracing::debug!("interior point did not converge ({:?}); SQP", ipm.status);
         let mut sqp = solve(leg, mesh, guess, s);
         sqp.stats.absorb(&ipm.stats);
         sqp
@@ -199,16 +202,6 @@ impl LegSolution {
 
     pub fn is_converged(&self) -> bool {
         self.status().0 == "converged"
-    }
-}
-
-/// A guess from a solution: its ≤ 1-s resampling.
-fn own_guess(sol: &GpmSolution) -> Guess {
-    let r = sol.resample(1.0);
-    Guess {
-        t: r.t,
-        x: r.x,
-        u: Some(r.u),
     }
 }
 
@@ -312,7 +305,7 @@ impl Started {
             let k = (duration * opts.duration_margin / h).ceil() as usize;
             let cm = Mesh::uniform(k.max(2), opts.points_per_interval);
             if cm.intervals() < mesh.intervals() {
-                let c = coarse_opts.solve_mesh(&leg, &cm, &first, &fast);
+                let c = coarse_opts.solve_mesh(&leg, &cm, &first, &fast, true);
                 if c.status.is_converged() {
                     if opts.merge_steady {
                         let st = Steady::of(&leg, &c);
@@ -324,12 +317,7 @@ impl Started {
                         );
                         steady = Some(st);
                     }
-                    let r = c.resample(1.0);
-                    first = Guess {
-                        t: r.t,
-                        x: r.x,
-                        u: Some(r.u),
-                    };
+                    first = own_guess(&c);
                 }
                 coarse = Some(c);
             }
@@ -362,7 +350,10 @@ impl Started {
             first,
             coarse,
         } = self;
-        let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp);
+        // After a coarse mesh that failed, the real mesh (from the guess) by the interior
+        // point alone: on 16 of 16 such legs the SQP failed there too, in 10–22 s (decision 0030).
+        let sqp_after = coarse.as_ref().is_none_or(|c| c.status.is_converged());
+        let mut gpm = opts.solve_mesh(&leg, &mesh, &first, &opts.sqp, sqp_after);
         if let Some(c) = coarse {
             // Count the coarse solve in the totals: it is part of this leg's cost.
             gpm.stats.absorb_coarse(&c.stats);
@@ -389,7 +380,7 @@ impl Started {
             if steady.take().is_some() {
                 mesh = uniform.clone();
             }
-            let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp);
+            let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp, true);
             again.stats.absorb(&gpm.stats);
             gpm = again;
             verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);
@@ -420,7 +411,7 @@ impl Started {
                 between_per_gap: opts.sqp.between_per_gap + 1,
                 ..opts.sqp.clone()
             };
-            let mut f = opts.solve_mesh(&leg, &fine, &own_guess(&gpm), &finer);
+            let mut f = opts.solve_mesh(&leg, &fine, &own_guess(&gpm), &finer, true);
             f.stats.refine_qps = f.stats.qps;
             // Kept when it is the same optimum (t_f within 1 %) and flies better: flyable where
             // the first was not, else closer to the target.
