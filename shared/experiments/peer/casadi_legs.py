@@ -19,10 +19,11 @@ on CasADi's own evaluation of the expression graph. The generated code is compil
 are reported apart from the solve times.
 
 One JSON line per leg is appended to the output file as soon as the leg is done, so that the
-bench can go on after a crash of this process. With --serve it solves the legs whose indices
-arrive on stdin, one at a time, and answers "done <index>" on stdout after each: the bench
-times its own solver right before and after each leg (it starts the process again after a
-crash, for the next leg).
+bench can go on after a crash of this process. With --serve it builds every solver, says
+"ready" on stdout, then solves the legs whose indices arrive on stdin, one at a time, and
+answers "done <index>" after each (everything else it or the solvers print goes to stderr):
+the bench times its own solver right before and after each leg, and starts the process again
+after a crash, for the next leg.
 """
 
 import argparse
@@ -412,12 +413,33 @@ def main():
         out.flush()
 
     if a.serve:
-        # One leg index per line on stdin, "done <index>" on stdout once its row is written:
-        # the bench times its own solver right before and after each leg.
+        # The answers get their own copy of stdout, and fd 1 becomes stderr: what the solvers'
+        # C code prints can then never end up inside an answer line.
+        proto = os.fdopen(os.dup(1), "w", buffering=1)
+        os.dup2(2, 1)
+        # Every solver is built before "ready", so that no code generation or compilation
+        # falls between the bench's timings of a leg; each build's costs are reported with
+        # the first leg served.
+        setup = {}
+        for leg in data["legs"]:
+            for guess in leg["guesses"]:
+                try:
+                    t = Transcription(leg["aircraft"], len(guess["domes"]), n, m)
+                except Exception as e:  # reported again with the leg's own row
+                    log(f"{leg['name']}: {type(e).__name__}: {e}")
+                    continue
+                if t.key() not in cache:
+                    cache[t.key()] = Solvers(t, a.build, constr_tol)
+                    setup[t.key()] = {"domes": t.n_domes, **cache[t.key()].setup}
+        print("ready", file=proto, flush=True)
+        # One leg index per line on stdin, "done <index>" once its row is written.
         for line in sys.stdin:
             li = int(line)
-            write(solve_row(li, data["legs"][li], cache, a.build, constr_tol, n, m))
-            print(f"done {li}", flush=True)
+            row = solve_row(li, data["legs"][li], cache, a.build, constr_tol, n, m)
+            row["setup"].update(setup)
+            setup = {}
+            write(row)
+            print(f"done {li}", file=proto, flush=True)
     else:
         for li, leg in enumerate(data["legs"]):
             if li < a.start or (a.stop is not None and li >= a.stop):

@@ -156,7 +156,7 @@ pub struct SolveStats {
     pub line_search_retries: usize,
     /// Meshes the interior point did not solve from the start it was given, so that the
     /// fallbacks of `LegOptions::solve_mesh` ran (a fixed duration first when its line search
-    /// had stalled, then the SQP).
+    /// had stalled, then the SQP unless the leg's coarse mesh had failed).
     pub fallbacks: usize,
     /// Clarabel's interior-point iterations (SQP), or the interior-point method's KKT
     /// factorisations.

@@ -176,12 +176,21 @@ fn a_leg_that_fails_on_its_coarse_mesh_gets_no_sqp_on_its_real_mesh() {
     // The coarse mesh failed, its SQP included (elastic QPs are the SQP's alone)…
     assert!(st.coarse_qps > 0 && st.elastic_qps > 0, "{st:?}");
     // …and the real mesh's failure is the interior point's own: an SQP after it would have
-    // put its own status (the iteration limit, or that it gave up or found the violation
-    // irreducible) in its place.
+    // put its own status (that it gave up, a QP that failed, the violation irreducible, its
+    // iteration limit) in its place.
     match &s.gpm.status {
         SolveStatus::SolverFailed { reason } => {
-            assert!(reason.contains("interior-point"), "{reason}")
+            assert!(
+                !reason.contains("SQP") && !reason.contains("QP "),
+                "{reason}"
+            )
         }
+        // The interior point's own limit: exactly its iterations on the real mesh.
+        SolveStatus::IterationLimit => assert_eq!(
+            st.qps - st.coarse_qps,
+            uavmp_gpm::ipm::IpmSettings::default().max_iterations,
+            "{st:?}"
+        ),
         other => panic!("{other:?}"),
     }
 }

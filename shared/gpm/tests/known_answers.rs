@@ -317,8 +317,9 @@ fn sqp_gives_up_on_an_infeasible_problem_before_its_iteration_limit() {
         "{:?} after {} QPs (limit {})",
         sol.status, sol.stats.qps, s.max_qps
     );
+    // Given up by the stall rule, not by a failed QP (also `SolverFailed`).
     assert!(
-        matches!(sol.status, uavmp_gpm::SolveStatus::SolverFailed { .. }),
+        matches!(&sol.status, uavmp_gpm::SolveStatus::SolverFailed { reason } if reason.contains("gave up")),
         "{:?}",
         sol.status
     );

@@ -137,13 +137,15 @@ pub(crate) fn legs_json(legs: &[Leg], a: &Args, margin_m: f64) -> Value {
     })
 }
 
-/// Runs casadi_legs.py as a server (`--serve`) and has it solve the legs one at a time,
+/// Runs casadi_legs.py as a server (`--serve`: it builds every solver, says "ready", then
+/// solves the legs whose indices it is sent) and has it solve the legs one at a time,
 /// calling `ours(i)` (which times our solve of leg i, in ms) right before and right after
 /// leg i's CasADi solves, so that both sides of a leg run within the same few seconds of a
-/// machine whose speed drifts. After a crash of the process the leg it was solving is
-/// marked as lost and the process started again for the next one. Returns one result row
-/// per leg (None where none came back), our two timings of each leg, and the seconds the
-/// Python side took.
+/// machine whose speed drifts, never at the same time. After a crash of the process (or an
+/// answer that does not come) the leg it was solving is marked as lost and the process
+/// started again for the next one. Returns one result row per leg (None where none came
+/// back), our two timings of each leg, and the seconds the Python side took (its start-up
+/// and solver builds included).
 pub(crate) fn run_python(
     py: &Path,
     legs_file: &Path,
@@ -154,56 +156,36 @@ pub(crate) fn run_python(
 ) -> (Vec<Option<Value>>, Vec<(f64, f64)>, f64) {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("peer/casadi_legs.py");
     let _ = std::fs::remove_file(results_file);
-    let mut py_s = 0.0;
+    let t_py = Instant::now();
+    let mut ours_s = 0.0;
     let mut lost = vec![None; n_legs];
     let mut timings = Vec::with_capacity(n_legs);
-    let mut server: Option<(std::process::Child, std::process::ChildStdin, Lines)> = None;
+    let mut server: Option<Server> = None;
+    let mut timed = |i: usize, ours_s: &mut f64| {
+        let ms = ours(i);
+        *ours_s += ms / 1e3;
+        ms
+    };
     for i in 0..n_legs {
         if server.is_none() {
-            server = Command::new(py)
-                .arg(&script)
-                .arg("--legs")
-                .arg(legs_file)
-                .arg("--out")
-                .arg(results_file)
-                .arg("--build")
-                .arg(build)
-                .arg("--serve")
-                // FATROP's CasADi interface writes a file into the working directory.
-                .current_dir(build)
-                .stdin(Stdio::piped())
-                .stdout(Stdio::piped())
-                .stderr(Stdio::inherit())
-                .spawn()
-                .map_err(|e| eprintln!("peer: cannot start casadi_legs.py: {e}"))
-                .ok()
-                .and_then(|mut c| {
-                    let stdin = c.stdin.take()?;
-                    let stdout = BufReader::new(c.stdout.take()?).lines();
-                    Some((c, stdin, stdout))
-                });
+            server = Server::start(py, &script, legs_file, results_file, build);
         }
-        let before = ours(i);
-        let t0 = Instant::now();
-        let done = server.as_mut().is_some_and(|(_, stdin, stdout)| {
-            let sent = writeln!(stdin, "{i}").and_then(|_| stdin.flush()).is_ok();
-            // Solver output on stdout is skipped; only the answer for this leg counts.
-            let answer = format!("done {i}");
-            sent && stdout.map_while(Result::ok).any(|l| l == answer)
-        });
-        py_s += t0.elapsed().as_secs_f64();
+        let before = timed(i, &mut ours_s);
+        let done = server.as_mut().is_some_and(|s| s.ask(i));
         if !done {
-            let status = server.take().map(|(mut c, _, _)| c.wait());
-            eprintln!("peer: casadi_legs.py ended with {status:?} on leg {i}; that leg is lost");
+            let status = server.take().map(Server::kill);
+            eprintln!(
+                "peer: casadi_legs.py gave no answer for leg {i} ({status:?}); that leg is lost"
+            );
             lost[i] =
                 Some(json!({ "index": i, "error": format!("python process ended: {status:?}") }));
         }
-        timings.push((before, ours(i)));
+        timings.push((before, timed(i, &mut ours_s)));
     }
-    if let Some((mut c, stdin, _)) = server {
-        drop(stdin);
-        let _ = c.wait();
+    if let Some(s) = server {
+        let _ = s.stop();
     }
+    let py_s = t_py.elapsed().as_secs_f64() - ours_s;
     let mut rows = lost;
     let text = std::fs::read_to_string(results_file).unwrap_or_default();
     for line in text.lines() {
@@ -215,6 +197,91 @@ pub(crate) fn run_python(
         }
     }
     (rows, timings, py_s)
+}
+
+/// casadi_legs.py running with `--serve`: its stdin, and its stdout's lines (the answers).
+struct Server {
+    child: std::process::Child,
+    stdin: std::process::ChildStdin,
+    answers: Lines,
+}
+
+impl Server {
+    /// Started, and ready: every solver built. None when it cannot start or ends first.
+    fn start(
+        py: &Path,
+        script: &Path,
+        legs: &Path,
+        results: &Path,
+        build: &Path,
+    ) -> Option<Server> {
+        let mut child = Command::new(py)
+            .arg(script)
+            .arg("--legs")
+            .arg(legs)
+            .arg("--out")
+            .arg(results)
+            .arg("--build")
+            .arg(build)
+            .arg("--serve")
+            // FATROP's CasADi interface writes a file into the working directory.
+            .current_dir(build)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| eprintln!("peer: cannot start casadi_legs.py: {e}"))
+            .ok()?;
+        let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
+            let _ = child.kill();
+            return None;
+        };
+        let mut s = Server {
+            child,
+            stdin,
+            answers: BufReader::new(stdout).lines(),
+        };
+        if s.answer_is("ready") {
+            Some(s)
+        } else {
+            eprintln!(
+                "peer: casadi_legs.py ended before it was ready ({:?})",
+                s.kill()
+            );
+            None
+        }
+    }
+
+    /// Leg i solved: its row written to the results file.
+    fn ask(&mut self, i: usize) -> bool {
+        writeln!(self.stdin, "{i}")
+            .and_then(|_| self.stdin.flush())
+            .is_ok()
+            && self.answer_is(&format!("done {i}"))
+    }
+
+    fn answer_is(&mut self, want: &str) -> bool {
+        matches!(self.answers.next(), Some(Ok(l)) if l == want)
+    }
+
+    /// Its stdin closed (the end of the legs, it then ends by itself); its exit status.
+    fn stop(self) -> std::io::Result<std::process::ExitStatus> {
+        let Server {
+            mut child, stdin, ..
+        } = self;
+        drop(stdin);
+        child.wait()
+    }
+
+    /// Ended now, whatever it was doing (it crashed or gave a wrong answer); its exit status.
+    fn kill(self) -> std::io::Result<std::process::ExitStatus> {
+        let Server {
+            mut child, stdin, ..
+        } = self;
+        drop(stdin);
+        let _ = child.kill();
+        child.wait()
+    }
 }
 
 type Lines = std::io::Lines<BufReader<std::process::ChildStdout>>;

@@ -256,13 +256,12 @@ fn main() {
     let results_file = work.join("results.jsonl");
     // Ours again on each leg right before and right after CasADi's solves of it: this VM's
     // speed drifts by tens of per cent within minutes (docs/benchmarks.md).
-    let mut again_s = 0.0;
+    let t_again = Instant::now();
     let (rows, timings, py_s) =
         run_python(&py, &legs_file, &results_file, &build, legs.len(), |i| {
             let t0 = Instant::now();
             let t_f = solve_ours(&legs[i]).0.gpm.t_f;
             let ms = t0.elapsed().as_secs_f64() * 1e3;
-            again_s += ms / 1e3;
             if (t_f - ours[i].t_f).abs() > 1e-9 * ours[i].t_f.abs().max(1.0) {
                 eprintln!(
                     "peer: ours {} gave t_f {t_f} again, {} the first time",
@@ -274,7 +273,7 @@ fn main() {
     for (o, (before, after)) in ours.iter_mut().zip(timings) {
         (o.before_ms, o.after_ms) = (before, after);
     }
-    let ours_s = ours_s + again_s;
+    let ours_s = ours_s + t_again.elapsed().as_secs_f64() - py_s;
 
     // One-off costs of the CasADi side: building each solver (code generation + cc).
     println!(

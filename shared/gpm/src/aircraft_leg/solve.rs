@@ -380,7 +380,7 @@ impl Started {
             if steady.take().is_some() {
                 mesh = uniform.clone();
             }
-            let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp, true);
+            let mut again = opts.solve_mesh(&leg, &mesh, &own_guess(&gpm), &opts.sqp, sqp_after);
             again.stats.absorb(&gpm.stats);
             gpm = again;
             verification = verify_leg(&leg, &gpm, obstacles, &opts.integration);

@@ -339,14 +339,15 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
             status = SolveStatus::Converged;
             break;
         }
-        if viol < (1.0 - STALL_DECREASE) * least {
+        // A violation within the tolerance counts as progress, and ends the rule.
+        if viol < (1.0 - STALL_DECREASE) * least || viol <= s.violation_tol {
             (least, least_at) = (viol, stats.qps);
         }
         if least > s.violation_tol && stats.qps - least_at >= STALLED_QPS {
             // Not shown to be infeasible (docs/specification.md): the SQP gave up.
             status = SolveStatus::SolverFailed {
                 reason: format!(
-                    "the SQP gave up: its constraint violation has stayed above {least:.2e} (scaled) for {STALLED_QPS} iterations"
+                    "the SQP gave up: its constraint violation did not fall 1 % below {least:.2e} (scaled) in {STALLED_QPS} QPs"
                 ),
             };
             break;
@@ -357,11 +358,12 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     extract(&tr, &it.z, status, stats)
 }
 
-/// The SQP gives up when its constraint violation, never yet within
-/// the tolerance, has not fallen by `STALL_DECREASE` below the least so far for
-/// `STALLED_QPS` iterations (decision 0030: on the 38 legs × 5 guesses of `--bench guesses
-/// -- --per-class 5` the SQPs that converged went at most 65 iterations without such a fall,
-/// those that did not 141–150, i.e. to the limit, at up to 28 s each on a real mesh).
+/// The SQP gives up when its constraint violation, never yet within the tolerance, has not
+/// fallen by `STALL_DECREASE` below the least so far in `STALLED_QPS` QPs (counted as
+/// `max_qps` counts them, retries included; decision 0030: on the 38 legs × 5 guesses of
+/// `--bench guesses -- --per-class 5` the SQPs that converged went at most 65 QPs without
+/// such a fall, those that did not 141–150, i.e. to the limit, at up to 28 s each on a real
+/// mesh).
 const STALLED_QPS: usize = 100;
 const STALL_DECREASE: f64 = 0.01;
 
