@@ -139,21 +139,22 @@ pub(crate) fn legs_json(legs: &[Leg], a: &Args, margin_m: f64) -> Value {
 
 /// Runs casadi_legs.py as a server (`--serve`: it builds every solver, says "ready", then
 /// solves the legs whose indices it is sent) and has it solve the legs one at a time,
-/// calling `ours(i)` (which times our solve of leg i, in ms) right before and right after
-/// leg i's CasADi solves, so that both sides of a leg run within the same few seconds of a
-/// machine whose speed drifts, never at the same time. After a crash of the process (or an
-/// answer that does not come) the leg it was solving is marked as lost and the process
-/// started again for the next one. Returns one result row per leg (None where none came
-/// back), our two timings of each leg, and the seconds the Python side took (its start-up
-/// and solver builds included).
+/// `repeat` times each, calling `ours(i)` (which times our solve of leg i, in ms) before,
+/// between and after leg i's CasADi solves, so that both sides of a leg run within the same
+/// few seconds of a machine whose speed drifts, never at the same time. After a crash of the
+/// process (or an answer that does not come) the leg it was solving is marked as lost and the
+/// process started again for the next one. Returns each leg's result rows (one per CasADi
+/// solve of it that came back; else the lost leg's error row), our timings of each leg, and
+/// the seconds the Python side took (its start-up and solver builds included).
 pub(crate) fn run_python(
     py: &Path,
     legs_file: &Path,
     results_file: &Path,
     build: &Path,
     n_legs: usize,
+    repeat: usize,
     mut ours: impl FnMut(usize) -> f64,
-) -> (Vec<Option<Value>>, Vec<(f64, f64)>, f64) {
+) -> (Vec<Vec<Value>>, Vec<Vec<f64>>, f64) {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("peer/casadi_legs.py");
     let _ = std::fs::remove_file(results_file);
     let t_py = Instant::now();
@@ -170,30 +171,42 @@ pub(crate) fn run_python(
         if server.is_none() {
             server = Server::start(py, &script, legs_file, results_file, build);
         }
-        let before = timed(i, &mut ours_s);
-        let done = server.as_mut().is_some_and(|s| s.ask(i));
-        if !done {
-            let status = server.take().map(Server::kill);
-            eprintln!(
-                "peer: casadi_legs.py gave no answer for leg {i} ({status:?}); that leg is lost"
-            );
-            lost[i] =
-                Some(json!({ "index": i, "error": format!("python process ended: {status:?}") }));
+        let mut t = vec![timed(i, &mut ours_s)];
+        for _ in 0..repeat {
+            let answered = server.as_mut().is_some_and(|s| s.ask(i));
+            if !answered {
+                let status = server.take().map(Server::kill);
+                eprintln!(
+                    "peer: casadi_legs.py gave no answer for leg {i} ({status:?}); that leg is lost"
+                );
+                lost[i] = Some(
+                    json!({ "index": i, "error": format!("python process ended: {status:?}") }),
+                );
+            }
+            t.push(timed(i, &mut ours_s));
+            if !answered {
+                break;
+            }
         }
-        timings.push((before, timed(i, &mut ours_s)));
+        timings.push(t);
     }
     if let Some(s) = server {
         let _ = s.stop();
     }
     let py_s = t_py.elapsed().as_secs_f64() - ours_s;
-    let mut rows = lost;
+    let mut rows = vec![Vec::new(); n_legs];
     let text = std::fs::read_to_string(results_file).unwrap_or_default();
     for line in text.lines() {
         if let Ok(v) = serde_json::from_str::<Value>(line)
             && let Some(i) = v["index"].as_u64().map(|i| i as usize)
             && i < n_legs
         {
-            rows[i] = Some(v);
+            rows[i].push(v);
+        }
+    }
+    for (r, l) in rows.iter_mut().zip(lost) {
+        if r.is_empty() {
+            r.extend(l);
         }
     }
     (rows, timings, py_s)
@@ -301,7 +314,9 @@ pub(crate) struct Theirs {
     pub(crate) end_error_m: Option<f64>,
 }
 
-pub(crate) fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64) -> Theirs {
+/// `rows`: the leg's rows, one per CasADi solve of it: the solution and its checks from the
+/// first, the time the median over all (the solvers are deterministic: the same iterates).
+pub(crate) fn theirs(leg: &Leg, rows: &[Value], solver: &str, margin_m: f64) -> Theirs {
     let mut t = Theirs {
         ms: None,
         iterations: 0,
@@ -314,7 +329,7 @@ pub(crate) fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64
         failures: vec![],
         end_error_m: None,
     };
-    let Some(row) = row else { return t };
+    let Some(row) = rows.first() else { return t };
     if let Some(e) = row["error"].as_str() {
         t.status = format!("error: {e}");
         return t;
@@ -343,7 +358,19 @@ pub(crate) fn theirs(leg: &Leg, row: Option<&Value>, solver: &str, margin_m: f64
             best = Some((gi, r));
         }
     }
-    t.ms = any_ms.then_some(ms);
+    // Each further solve's time for this solver, summed over its starts like the first's.
+    let mut times: Vec<f64> = rows
+        .iter()
+        .skip(1)
+        .filter_map(|r| {
+            let g = r["guesses"].as_array()?;
+            g.iter()
+                .map(|g| g[solver]["ms"].as_f64())
+                .sum::<Option<f64>>()
+        })
+        .collect();
+    times.extend(any_ms.then_some(ms));
+    t.ms = median(&mut times);
     let Some((gi, r)) = best else { return t };
     t.success = r["success"].as_bool().unwrap_or(false);
     t.status = r["status"].as_str().unwrap_or("?").to_string();

@@ -3,7 +3,7 @@
 //!
 //! `cargo bench -p uavmp-experiments --bench peer -- [--legs article|random|all|hard]
 //! [--random-per-class K] [--hard-per-kind K] [--guess si|ci] [--seed S] [--n 100]
-//! [--rk4-steps 1] [--constr-tol TOL] [--out CSV]`
+//! [--rk4-steps 1] [--constr-tol TOL] [--repeat 1] [--out CSV]`
 //!
 //! Default: the article's 8 legs and 5 random legs per class of the article's six (seed 1,
 //! `uavmp_paths::classes::random_legs`); `--legs hard`: the three hand-made hard legs of
@@ -21,7 +21,8 @@
 //! from), then casadi_legs.py serves the legs one at a time and ours is timed again right
 //! before and right after CasADi's solves of each leg; its time is the mean of those two, so
 //! that a drift of the machine's speed cancels in each leg's ratio as far as it is linear
-//! over those few seconds. The trajectory each
+//! over those few seconds. With `--repeat K` CasADi solves each leg K times, ours is timed
+//! before, between and after, and each side's time is the median of its timings. The trajectory each
 //! CasADi solver returns is flown by our own check (`flight_check::verify_flight`, its
 //! control history held piecewise constant over the N intervals), so "flyable" means the same
 //! on both sides. `--guess ci`: ours as `uavmp plan` solves a leg (from the CBC path,
@@ -72,6 +73,8 @@ struct Args {
     n: usize,
     rk4_steps: usize,
     constr_tol: Option<f64>,
+    /// CasADi's solves of each leg, each between two timings of ours.
+    repeat: usize,
     out: Option<PathBuf>,
 }
 
@@ -85,6 +88,7 @@ fn parse_args() -> Result<Args, String> {
         n: 100,
         rk4_steps: 1,
         constr_tol: None,
+        repeat: 1,
         out: None,
     };
     let mut it = std::env::args().skip(1);
@@ -107,10 +111,11 @@ fn parse_args() -> Result<Args, String> {
             "--n" => a.n = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--rk4-steps" => a.rk4_steps = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--constr-tol" => a.constr_tol = Some(val()?.parse().map_err(|e| format!("{k}: {e}"))?),
+            "--repeat" => a.repeat = val()?.parse().map_err(|e| format!("{k}: {e}"))?,
             "--out" => a.out = Some(PathBuf::from(val()?)),
             "-h" | "--help" => {
                 println!(
-                    "peer [--legs article|random|all|hard] [--random-per-class K] [--hard-per-kind K] [--guess si|ci] [--seed S] [--n N] [--rk4-steps M] [--constr-tol TOL] [--out CSV]"
+                    "peer [--legs article|random|all|hard] [--random-per-class K] [--hard-per-kind K] [--guess si|ci] [--seed S] [--n N] [--rk4-steps M] [--constr-tol TOL] [--repeat K] [--out CSV]"
                 );
                 std::process::exit(0);
             }
@@ -123,8 +128,8 @@ fn parse_args() -> Result<Args, String> {
     if !["si", "ci"].contains(&a.guess.as_str()) {
         return Err(format!("--guess {}: si or ci", a.guess));
     }
-    if a.n < 2 || a.rk4_steps < 1 {
-        return Err("--n ≥ 2 and --rk4-steps ≥ 1".into());
+    if a.n < 2 || a.rk4_steps < 1 || a.repeat < 1 {
+        return Err("--n ≥ 2, --rk4-steps ≥ 1 and --repeat ≥ 1".into());
     }
     Ok(a)
 }
@@ -240,8 +245,7 @@ fn main() {
             l.name, ms, s.gpm.t_f
         );
         ours.push(Ours {
-            before_ms: ms,
-            after_ms: f64::NAN,
+            timings_ms: vec![ms],
             t_f: s.gpm.t_f,
             converged: s.is_converged(),
             status: status.to_string(),
@@ -257,8 +261,14 @@ fn main() {
     // Ours again on each leg right before and right after CasADi's solves of it: this VM's
     // speed drifts by tens of per cent within minutes (docs/benchmarks.md).
     let t_again = Instant::now();
-    let (rows, timings, py_s) =
-        run_python(&py, &legs_file, &results_file, &build, legs.len(), |i| {
+    let (rows, timings, py_s) = run_python(
+        &py,
+        &legs_file,
+        &results_file,
+        &build,
+        legs.len(),
+        a.repeat,
+        |i| {
             let t0 = Instant::now();
             let t_f = solve_ours(&legs[i]).0.gpm.t_f;
             let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -269,9 +279,11 @@ fn main() {
                 );
             }
             ms
-        });
-    for (o, (before, after)) in ours.iter_mut().zip(timings) {
-        (o.before_ms, o.after_ms) = (before, after);
+        },
+    );
+    // The first pass only gave the results (and the guesses CasADi starts from).
+    for (o, t) in ours.iter_mut().zip(timings) {
+        o.timings_ms = t;
     }
     let ours_s = ours_s + t_again.elapsed().as_secs_f64() - py_s;
 
@@ -356,7 +368,7 @@ fn main() {
         let o = &ours[i];
         let th: Vec<Theirs> = SOLVERS
             .iter()
-            .map(|s| theirs(l, rows[i].as_ref(), s, margin))
+            .map(|s| theirs(l, &rows[i], s, margin))
             .collect();
         let f = &th[0];
         let ratio =
@@ -408,8 +420,8 @@ fn main() {
             l.class,
             l.starts.len(),
             o.ms(),
-            o.before_ms,
-            o.after_ms,
+            o.timings_ms[0],
+            o.timings_ms[o.timings_ms.len() - 1],
             o.qps,
             o.t_f,
             o.status,

@@ -4,9 +4,8 @@ use super::*;
 
 #[derive(Clone)]
 pub(crate) struct Ours {
-    /// Timed on both sides of the CasADi run (`ms`).
-    pub(crate) before_ms: f64,
-    pub(crate) after_ms: f64,
+    /// Timed before, between and after CasADi's solves of the leg (`ms`).
+    pub(crate) timings_ms: Vec<f64>,
     pub(crate) t_f: f64,
     /// Converged and flyable (`LegSolution::is_converged`).
     pub(crate) converged: bool,
@@ -16,10 +15,10 @@ pub(crate) struct Ours {
 }
 
 impl Ours {
-    /// The mean of the two timings, so that a linear drift of the machine's speed cancels in
-    /// the ratio.
+    /// The median of the timings (with one CasADi solve per leg the mean of the two around
+    /// it, so that a linear drift of the machine's speed cancels in the ratio).
     pub(crate) fn ms(&self) -> f64 {
-        0.5 * (self.before_ms + self.after_ms)
+        median(&mut self.timings_ms.clone()).unwrap_or(f64::NAN)
     }
 }
 
@@ -63,10 +62,14 @@ pub(crate) fn summarize(name: &str, rs: &[&Record]) {
             .collect()
     };
     println!(
-        "  {:<10} (the mean of two timings: median {} ms right before CasADi's solves of each leg, {} ms right after)",
+        "  {:<10} (the median of each leg's {} timings around CasADi's solves: median {} ms the first time, {} ms the last)",
         "",
-        opt(median(&mut side(|o| o.before_ms)), 0),
-        opt(median(&mut side(|o| o.after_ms)), 0)
+        rs.first().map_or(0, |r| r.ours.timings_ms.len()),
+        opt(median(&mut side(|o| o.timings_ms[0])), 0),
+        opt(
+            median(&mut side(|o| o.timings_ms[o.timings_ms.len() - 1])),
+            0
+        )
     );
     for (k, label) in names.iter().enumerate() {
         let solved: Vec<&Theirs> = rs
