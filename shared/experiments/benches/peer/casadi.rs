@@ -158,20 +158,14 @@ pub(crate) fn run_python(
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("peer/casadi_legs.py");
     let _ = std::fs::remove_file(results_file);
     let t_py = Instant::now();
-    let mut ours_s = 0.0;
     let mut lost = vec![None; n_legs];
-    let mut timings = Vec::with_capacity(n_legs);
+    let mut timings: Vec<Vec<f64>> = Vec::with_capacity(n_legs);
     let mut server: Option<Server> = None;
-    let mut timed = |i: usize, ours_s: &mut f64| {
-        let ms = ours(i);
-        *ours_s += ms / 1e3;
-        ms
-    };
     for i in 0..n_legs {
         if server.is_none() {
             server = Server::start(py, &script, legs_file, results_file, build);
         }
-        let mut t = vec![timed(i, &mut ours_s)];
+        let mut t = vec![ours(i)];
         for _ in 0..repeat {
             let answered = server.as_mut().is_some_and(|s| s.ask(i));
             if !answered {
@@ -183,7 +177,7 @@ pub(crate) fn run_python(
                     json!({ "index": i, "error": format!("python process ended: {status:?}") }),
                 );
             }
-            t.push(timed(i, &mut ours_s));
+            t.push(ours(i));
             if !answered {
                 break;
             }
@@ -193,7 +187,7 @@ pub(crate) fn run_python(
     if let Some(s) = server {
         let _ = s.stop();
     }
-    let py_s = t_py.elapsed().as_secs_f64() - ours_s;
+    let py_s = t_py.elapsed().as_secs_f64() - timings.iter().flatten().sum::<f64>() / 1e3;
     let mut rows = vec![Vec::new(); n_legs];
     let text = std::fs::read_to_string(results_file).unwrap_or_default();
     for line in text.lines() {
@@ -338,14 +332,8 @@ pub(crate) fn theirs(leg: &Leg, rows: &[Value], solver: &str, margin_m: f64) -> 
         return t;
     };
     let mut best: Option<(usize, &Value)> = None;
-    let mut ms = 0.0;
-    let mut any_ms = false;
     for (gi, g) in guesses.iter().enumerate() {
         let r = &g[solver];
-        if let Some(m) = r["ms"].as_f64() {
-            ms += m;
-            any_ms = true;
-        }
         t.iterations += r["iterations"].as_i64().unwrap_or(0);
         t.hessians += r["hessians"].as_i64().unwrap_or(0);
         let key = |r: &Value| {
@@ -358,18 +346,17 @@ pub(crate) fn theirs(leg: &Leg, rows: &[Value], solver: &str, margin_m: f64) -> 
             best = Some((gi, r));
         }
     }
-    // Each further solve's time for this solver, summed over its starts like the first's.
+    // Each solve's time for this solver, summed over its starts (those that have one).
     let mut times: Vec<f64> = rows
         .iter()
-        .skip(1)
         .filter_map(|r| {
-            let g = r["guesses"].as_array()?;
-            g.iter()
-                .map(|g| g[solver]["ms"].as_f64())
-                .sum::<Option<f64>>()
+            let ms = r["guesses"]
+                .as_array()?
+                .iter()
+                .map(|g| g[solver]["ms"].as_f64());
+            ms.flatten().reduce(|a, b| a + b)
         })
         .collect();
-    times.extend(any_ms.then_some(ms));
     t.ms = median(&mut times);
     let Some((gi, r)) = best else { return t };
     t.success = r["success"].as_bool().unwrap_or(false);

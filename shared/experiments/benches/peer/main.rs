@@ -260,7 +260,6 @@ fn main() {
     let results_file = work.join("results.jsonl");
     // Ours again on each leg right before and right after CasADi's solves of it: this VM's
     // speed drifts by tens of per cent within minutes (docs/benchmarks.md).
-    let t_again = Instant::now();
     let (rows, timings, py_s) = run_python(
         &py,
         &legs_file,
@@ -281,11 +280,11 @@ fn main() {
             ms
         },
     );
+    let ours_s = ours_s + timings.iter().flatten().sum::<f64>() / 1e3;
     // The first pass only gave the results (and the guesses CasADi starts from).
     for (o, t) in ours.iter_mut().zip(timings) {
         o.timings_ms = t;
     }
-    let ours_s = ours_s + t_again.elapsed().as_secs_f64() - py_s;
 
     // One-off costs of the CasADi side: building each solver (code generation + cc).
     println!(

@@ -93,9 +93,8 @@ pub fn solve<P: OcpProblem>(p: &P, mesh: &Mesh, guess: &Guess, s: &SqpSettings) 
     };
     let (gamma_th, gamma_f, delta, s_th, s_f, eta) = (1e-5, 1e-5, 1.0, 1.1, 2.3, 1e-4);
     let mut status = SolveStatus::IterationLimit;
-    // The least violation so far and the iteration it was reached at (`STALLED_QPS`).
+    // The least violation so far and the QP count it was reached at (`STALLED_QPS`).
     let (mut least, mut least_at) = (res.theta_inf(), 0usize);
-
     while stats.qps < s.max_qps {
         let lins = tr.linearize(&it.z);
         let (qp, path_rows, between_ids) = tr.build_qp(&it, &lins, &res, s, false);
