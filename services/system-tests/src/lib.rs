@@ -125,6 +125,27 @@ impl Proc {
         false
     }
 
+    /// SIGSTOP: the process keeps its sockets open but does nothing, so a job sent to it
+    /// stays in flight until it is killed or [`Proc::resume`]d (`kill` the command: the
+    /// workspace has no `unsafe`, and std can only send SIGKILL).
+    pub fn freeze(&mut self) {
+        self.signal("-STOP");
+    }
+
+    /// SIGCONT after [`Proc::freeze`].
+    pub fn resume(&mut self) {
+        self.signal("-CONT");
+    }
+
+    fn signal(&mut self, sig: &str) {
+        let ok = Command::new("kill")
+            .arg(sig)
+            .arg(self.child.id().to_string())
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "kill {sig} {} failed", self.child.id());
+    }
+
     /// SIGKILL, then reap.
     pub fn kill(&mut self) {
         let _ = self.child.kill();
@@ -405,8 +426,23 @@ pub fn submit_tiny(s: &zenoh::Session) -> String {
         .to_string()
 }
 
+/// Polls the status until the mission is no longer `planning` (its legs are queued, and a
+/// free worker has been handed one), up to `timeout`; the last status.
+pub fn wait_running(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
+    wait_state(s, id, timeout, |state| state != "planning")
+}
+
 /// Polls the status until `done` (or `failed`), up to `timeout`; the last status.
 pub fn wait_done(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
+    wait_state(s, id, timeout, |state| state == "done" || state == "failed")
+}
+
+fn wait_state(
+    s: &zenoh::Session,
+    id: &str,
+    timeout: Duration,
+    reached: impl Fn(&str) -> bool,
+) -> Value {
     let t0 = Instant::now();
     loop {
         let st = ask(
@@ -415,8 +451,7 @@ pub fn wait_done(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
             Vec::new(),
             Duration::from_secs(60),
         );
-        let state = st["state"].as_str().unwrap_or("");
-        if state == "done" || state == "failed" || t0.elapsed() > timeout {
+        if reached(st["state"].as_str().unwrap_or("")) || t0.elapsed() > timeout {
             return st;
         }
         std::thread::sleep(Duration::from_millis(200));

@@ -167,15 +167,14 @@ fn a_worker_killed_mid_leg_loses_no_leg() {
     let mut st = Stack::new("kill");
     st.start_coordinator();
     st.start_worker("doomed");
+    // A tiny leg is solved in a few ms, sooner than a log can be watched: the only worker is
+    // frozen before the mission comes, so its first leg is still in flight when it is killed.
+    st.worker("doomed").freeze();
     let s = st.client();
     let id = submit_tiny(&s);
-    // The first leg reaches the only worker; kill it while it solves.
-    assert!(
-        st.worker("doomed")
-            .wait_for("leg 0 of", Duration::from_secs(120)),
-        "{}",
-        st.logs()
-    );
+    let stt = wait_running(&s, &id, Duration::from_secs(120));
+    assert_eq!(stt["state"], "running", "{stt}\n{}", st.logs());
+    std::thread::sleep(Duration::from_millis(300));
     st.worker("doomed").kill();
     st.start_worker("rescuer");
     let stt = wait_done(&s, &id, Duration::from_secs(300));
@@ -194,17 +193,16 @@ fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
     let mut st = Stack::new("restart");
     st.start_coordinator();
     st.start_worker("w");
+    // The worker is frozen so that the mission cannot finish before its coordinator dies.
+    st.worker("w").freeze();
     let s = st.client();
     let id = submit_tiny(&s);
-    assert!(
-        st.worker("w")
-            .wait_for("leg 0 of", Duration::from_secs(120)),
-        "{}",
-        st.logs()
-    );
+    let stt = wait_running(&s, &id, Duration::from_secs(120));
+    assert_eq!(stt["state"], "running", "{stt}\n{}", st.logs());
     st.coordinator.as_mut().unwrap().kill();
     std::thread::sleep(Duration::from_millis(300));
     st.start_coordinator();
+    st.worker("w").resume();
     let clog = st.coordinator.as_ref().unwrap().log_text();
     assert!(clog.contains(&format!("resuming mission {id}")), "{clog}");
     let s = st.client();
