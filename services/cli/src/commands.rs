@@ -215,12 +215,8 @@ pub fn plan(
         guess,
         ..PlanOptions::default()
     };
-    let progress = |done: usize, total: usize| {
-        eprint!("\rGPM legs: {done}/{total} done");
-        if done == total {
-            eprintln!();
-        }
-    };
+    let bar = crate::progress::Progress::new();
+    let progress = |done: usize, total: usize| bar.show("GPM legs", done, total);
     // --refine-rounds over the mission's own `refine_rounds`.
     let r = match refine_rounds.or(m.refine_rounds.map(|n| n as usize)) {
         Some(n) => uavmp_pipeline::plan_mission_refined(&m, &opts, n, &progress)?,
@@ -306,7 +302,7 @@ pub fn plan(
         "t_f (s)",
         "CBC (s)",
         "ratio",
-        "QPs",
+        "its",
         "solve ms",
         "end err m",
         "clear m",
@@ -338,7 +334,7 @@ pub fn plan(
         );
     }
     println!(
-        "  ratio = CBC estimate / optimised t_f; dive = lowest altitude below the start; δ≥.99 = share of time at full throttle"
+        "  ratio = CBC estimate / optimised t_f; its = solver iterations; dive = lowest altitude below the start; δ≥.99 = share of time at full throttle"
     );
     if !r.all_legs_converged {
         println!(

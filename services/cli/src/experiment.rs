@@ -5,7 +5,6 @@
 use anyhow::{Result, bail};
 use clap::Subcommand;
 use std::path::PathBuf;
-use std::time::Instant;
 use uavmp_experiments::{
     FidelityOptions, HardOptions, RandomOptions, run_fidelity, run_hard, run_paper, run_random,
 };
@@ -83,35 +82,10 @@ fn parse_guesses(list: &str) -> Result<Vec<GuessKind>> {
     Ok(kinds)
 }
 
-/// A progress bar on stderr: done/total, time elapsed and time left. The rate is measured
-/// from the first call (its time and its `done`, which counts samples resumed from an
-/// earlier run), so resumed work does not make the rest look fast.
+/// A progress bar on stderr (crate::progress) for `what`.
 fn progress_bar(what: &'static str) -> impl Fn(usize, usize) + Sync {
-    let start = Instant::now();
-    let first = std::sync::OnceLock::new();
-    move |done: usize, total: usize| {
-        let (t0, base) = *first.get_or_init(|| (Instant::now(), done));
-        let width = 30;
-        let filled = (done * width).checked_div(total).unwrap_or(width);
-        let el = start.elapsed().as_secs_f64();
-        // Nothing to measure a rate on until a second call (the first may come after the
-        // first item is done, as the paper experiment's does).
-        let left = if done > base {
-            let eta = t0.elapsed().as_secs_f64() / (done - base) as f64 * (total - done) as f64;
-            format!("~{eta:.0} s left")
-        } else {
-            "time left not known yet".to_string()
-        };
-        eprint!(
-            "\r{what} [{}{}] {done}/{total}  {:.0} s elapsed, {left}   ",
-            "#".repeat(filled),
-            ".".repeat(width - filled),
-            el,
-        );
-        if done == total {
-            eprintln!();
-        }
-    }
+    let bar = crate::progress::Progress::new();
+    move |done: usize, total: usize| bar.show(what, done, total)
 }
 
 pub fn run(cmd: ExperimentCmd) -> Result<()> {

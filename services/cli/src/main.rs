@@ -6,6 +6,7 @@ mod certs;
 mod commands;
 mod experiment;
 mod output;
+mod progress;
 mod remote;
 
 use clap::{Parser, Subcommand};

@@ -5,9 +5,8 @@
 use crate::output::ExportOpts;
 use anyhow::{Context, Result, anyhow, bail};
 use serde_json::Value;
-use std::io::Write;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use uavmp_bus::process::ZenohFlags;
 use uavmp_bus::{keys, net};
 use uavmp_model::InputError;
@@ -184,8 +183,7 @@ pub fn submit(
         .declare_subscriber(keys::events(&client, &id))
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
-    let mut last = (String::new(), usize::MAX, 0);
-    let t0 = Instant::now();
+    let bar = crate::progress::Progress::new();
     loop {
         let st = ask(&s, &keys::status(&client, &id), Vec::new(), z.timeout())?;
         if let Some(e) = error_of(&st) {
@@ -194,14 +192,11 @@ pub fn submit(
         let state = st["state"].as_str().unwrap_or("?").to_string();
         let done = st["legs_done"].as_u64().unwrap_or(0) as usize;
         let total = st["legs_total"].as_u64().unwrap_or(0) as usize;
-        if (state.clone(), done, total) != last {
-            progress_bar(&state, done, total, t0.elapsed());
-            last = (state.clone(), done, total);
-        }
+        bar.show(&state, done, total);
         match state.as_str() {
             "done" => break,
             "failed" => {
-                eprintln!();
+                bar.finish();
                 bail!(
                     "mission {id} failed: {}",
                     st["reason"].as_str().unwrap_or("no reason given")
@@ -213,24 +208,9 @@ pub fn submit(
         let _ = events.recv_timeout(Duration::from_millis(500));
         while let Ok(Some(_)) = events.try_recv() {}
     }
-    eprintln!();
+    bar.finish();
     let v = fetch_result(&s, &client, &id, Some(out), exports, z)?;
     Ok(v["all_legs_converged"].as_bool() == Some(true))
-}
-
-fn progress_bar(state: &str, done: usize, total: usize, elapsed: Duration) {
-    let width = 30;
-    let filled = (done * width).checked_div(total).unwrap_or(0).min(width);
-    let mut err = std::io::stderr().lock();
-    let _ = write!(
-        err,
-        "\r{:<9} [{}{}] {done}/{total} legs  {:.0} s ",
-        state,
-        "#".repeat(filled),
-        "-".repeat(width - filled),
-        elapsed.as_secs_f64()
-    );
-    let _ = err.flush();
 }
 
 pub fn status(id: &str, z: &ZenohOpts) -> Result<()> {

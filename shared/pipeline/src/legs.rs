@@ -147,7 +147,8 @@ pub struct LegOutput {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
     pub t_f_s: f64,
-    /// SQP iterations (QPs solved).
+    /// Solver iterations: the interior point's, and the QPs of the SQP where it was the
+    /// fallback (docs/cli.md).
     pub iterations: usize,
     pub solve_ms: f64,
     pub initial_guess: &'static str,

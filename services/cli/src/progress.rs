@@ -1,0 +1,135 @@
+//! Progress of long work on stderr: redrawn in place on a terminal; on a pipe or a log file,
+//! whole lines at each tenth of the work and at each change of state, so that a log does
+//! not fill with carriage returns.
+
+use std::io::{IsTerminal, Write};
+use std::sync::Mutex;
+use std::time::Instant;
+
+pub struct Progress {
+    terminal: bool,
+    start: Instant,
+    inner: Mutex<Inner>,
+}
+
+#[derive(Default)]
+struct Inner {
+    /// The time and count of the first report: the rate is measured from there, so work
+    /// resumed from an earlier run does not make the rest look fast.
+    first: Option<(Instant, usize)>,
+    /// The label, tenth and count of the last line written.
+    last: Option<(String, usize, usize)>,
+    /// A terminal line not yet ended.
+    open: bool,
+}
+
+impl Progress {
+    pub fn new() -> Progress {
+        Progress::to(std::io::stderr().is_terminal())
+    }
+
+    fn to(terminal: bool) -> Progress {
+        Progress {
+            terminal,
+            start: Instant::now(),
+            inner: Mutex::new(Inner::default()),
+        }
+    }
+
+    /// `label [####....] done/total  E s elapsed, ~L s left`.
+    pub fn show(&self, label: &str, done: usize, total: usize) {
+        if let Some(text) = self.render(label, done, total) {
+            let mut err = std::io::stderr().lock();
+            let _ = err.write_all(text.as_bytes());
+            let _ = err.flush();
+        }
+    }
+
+    /// What [`Progress::show`] writes, if anything.
+    fn render(&self, label: &str, done: usize, total: usize) -> Option<String> {
+        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let (t0, base) = *inner.first.get_or_insert((Instant::now(), done));
+        let tenth = (done * 10).checked_div(total).unwrap_or(10);
+        let repeat = inner.last.as_ref().is_some_and(|(l, t, d)| {
+            l == label
+                && if self.terminal {
+                    !inner.open && *d == done
+                } else {
+                    *t == tenth
+                }
+        });
+        if repeat {
+            return None;
+        }
+        inner.last = Some((label.to_string(), tenth, done));
+        let width = 30;
+        let filled = (done * width)
+            .checked_div(total)
+            .unwrap_or(width)
+            .min(width);
+        // Nothing to measure a rate on until a second count (the first report may come
+        // after the first item is done).
+        let left = if done > base && total >= done {
+            let eta = t0.elapsed().as_secs_f64() / (done - base) as f64 * (total - done) as f64;
+            format!("~{eta:.0} s left")
+        } else {
+            "time left not known yet".to_string()
+        };
+        let line = format!(
+            "{label} [{}{}] {done}/{total}  {:.0} s elapsed, {left}",
+            "#".repeat(filled),
+            ".".repeat(width - filled),
+            self.start.elapsed().as_secs_f64(),
+        );
+        if !self.terminal {
+            return Some(format!("{line}\n"));
+        }
+        inner.open = !(total > 0 && done >= total);
+        Some(format!("\r{line}   {}", if inner.open { "" } else { "\n" }))
+    }
+
+    /// Ends a line left open on a terminal (before other output, or when work stops early).
+    pub fn finish(&self) {
+        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        if std::mem::take(&mut inner.open) {
+            eprintln!();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_gets_a_line_per_tenth_and_per_state() {
+        let p = Progress::to(false);
+        let lines: Vec<String> = (1..=41)
+            .filter_map(|d| p.render("GPM legs", d, 41))
+            .collect();
+        assert_eq!(lines.len(), 11, "{lines:?}");
+        assert!(lines.iter().all(|l| l.ends_with('\n') && !l.contains('\r')));
+        assert!(lines[10].starts_with("GPM legs [##############################] 41/41"));
+        let p = Progress::to(false);
+        assert!(p.render("planning", 0, 0).is_some());
+        assert!(p.render("planning", 0, 0).is_none());
+        assert!(p.render("running", 0, 40).is_some());
+        assert!(p.render("running", 3, 40).is_none());
+        assert!(p.render("running", 4, 40).is_some());
+    }
+
+    #[test]
+    fn a_terminal_gets_every_count_redrawn_and_the_last_ends_its_line() {
+        let p = Progress::to(true);
+        let lines: Vec<String> = (1..=4).filter_map(|d| p.render("samples", d, 4)).collect();
+        assert_eq!(lines.len(), 4);
+        assert!(lines.iter().all(|l| l.starts_with('\r')));
+        assert!(lines[3].ends_with('\n') && !lines[2].ends_with('\n'));
+        assert!(lines[0].contains("time left not known yet"));
+        assert!(lines[1].contains("s left"));
+        // a state with nothing to count stays on its line; a finished count is not redrawn
+        assert!(!p.render("planning", 0, 0).unwrap().ends_with('\n'));
+        assert!(p.render("done", 4, 4).unwrap().ends_with('\n'));
+        assert!(p.render("done", 4, 4).is_none());
+    }
+}
