@@ -162,7 +162,14 @@ impl LegOptions {
             return ipm;
         }
         tracing::debug!("interior point did not converge ({:?}); SQP", ipm.status);
+        let t0 = std::time::Instant::now();
         let mut sqp = solve(leg, mesh, guess, s);
+        tracing::debug!(
+            "SQP after the interior point on {} intervals: {:?} in {:.0} ms",
+            mesh.points.len(),
+            sqp.status,
+            t0.elapsed().as_secs_f64() * 1e3
+        );
         sqp.stats.absorb(&ipm.stats);
         sqp
     }
