@@ -75,12 +75,17 @@ impl Progress {
         } else {
             "time left not known yet".to_string()
         };
-        let line = format!(
-            "{label} [{}{}] {done}/{total}  {:.0} s elapsed, {left}",
-            "#".repeat(filled),
-            ".".repeat(width - filled),
-            self.start.elapsed().as_secs_f64(),
-        );
+        let elapsed = self.start.elapsed().as_secs_f64();
+        // Nothing counted yet (a mission still planning): no bar to fill.
+        let line = if total == 0 {
+            format!("{label}  {elapsed:.0} s elapsed")
+        } else {
+            format!(
+                "{label} [{}{}] {done}/{total}  {elapsed:.0} s elapsed, {left}",
+                "#".repeat(filled),
+                ".".repeat(width - filled),
+            )
+        };
         if !self.terminal {
             return Some(format!("{line}\n"));
         }
@@ -128,7 +133,11 @@ mod tests {
         assert!(lines[0].contains("time left not known yet"));
         assert!(lines[1].contains("s left"));
         // a state with nothing to count stays on its line; a finished count is not redrawn
-        assert!(!p.render("planning", 0, 0).unwrap().ends_with('\n'));
+        let planning = p.render("planning", 0, 0).unwrap();
+        assert!(
+            !planning.ends_with('\n') && !planning.contains('['),
+            "{planning:?}"
+        );
         assert!(p.render("done", 4, 4).unwrap().ends_with('\n'));
         assert!(p.render("done", 4, 4).is_none());
     }
