@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use std::time::Instant;
-use uavmp_assign::tsplib::{min_max_mtsp, parse_tsplib};
+use uavmp_assign::tsplib::{LKH3_LONGEST_TOUR, SALESMEN, min_max_mtsp, parse_tsplib};
 use uavmp_assign::*;
 
 const SPEED_M_S: f64 = 250.0;
@@ -186,16 +186,10 @@ fn main() {
         );
         return;
     };
-    let lkh: [(&str, [f64; 4]); 4] = [
-        ("eil51", [222.73, 159.57, 118.13, 112.07]),
-        ("berlin52", [4110.21, 3069.59, 2440.92, 2440.92]),
-        ("eil76", [280.85, 195.72, 142.88, 127.56]),
-        ("rat99", [665.99, 517.72, 450.33, 436.73]),
-    ];
     println!("| instance | m | ours (longest tour) | LKH-3 | gap | time | work (M) | stop |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut worst: f64 = f64::NEG_INFINITY;
-    for (name, refs) in lkh {
+    for (name, refs) in LKH3_LONGEST_TOUR {
         let path = dir.join(format!("{name}.tsp"));
         let Ok(text) = std::fs::read_to_string(&path) else {
             println!(
@@ -205,7 +199,7 @@ fn main() {
             continue;
         };
         let tsp = parse_tsplib(&text).expect("valid TSPLIB");
-        for (k, &m) in [2usize, 3, 5, 7].iter().enumerate() {
+        for (k, &m) in SALESMEN.iter().enumerate() {
             let case = format!("mtsp-{name}-m{m}");
             if !wanted(&case) {
                 continue;

@@ -5,6 +5,16 @@
 use crate::problem::{Problem, UavCosts};
 use thiserror::Error;
 
+/// The numbers of salesmen the benchmark runs, and LKH-3's longest tour on each instance
+/// for them (LKH-3 3.0.11, one run of 10,000 trials, rat99 1,000; docs/benchmarks.md).
+pub const SALESMEN: [usize; 4] = [2, 3, 5, 7];
+pub const LKH3_LONGEST_TOUR: [(&str, [f64; 4]); 4] = [
+    ("eil51", [222.73, 159.57, 118.13, 112.07]),
+    ("berlin52", [4110.21, 3069.59, 2440.92, 2440.92]),
+    ("eil76", [280.85, 195.72, 142.88, 127.56]),
+    ("rat99", [665.99, 517.72, 450.33, 436.73]),
+];
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct TspInstance {
     pub name: String,

@@ -12,8 +12,6 @@ pub(crate) const CASADI_VERSION: &str = "3.8.2";
 /// tiny NLP; made on first use. `scratch`: the probe's working directory (FATROP's CasADi
 /// interface writes a file there).
 pub(crate) fn ensure_venv(target: &Path, scratch: &Path) -> Result<PathBuf, String> {
-    let venv = target.join("tmp").join("peer-venv");
-    let py = venv.join("bin").join("python");
     let probe = format!(
         "import casadi as ca\n\
          assert ca.__version__ == '{CASADI_VERSION}', ca.__version__\n\
@@ -24,71 +22,14 @@ pub(crate) fn ensure_venv(target: &Path, scratch: &Path) -> Result<PathBuf, Stri
          \x20   r = ca.nlpsol('s', s, nlp, o)(x0=[0, 0], lbg=0.5, ubg=0.5)\n\
          \x20   assert abs(float(r['x'][0]) - 0.75) < 1e-6, (s, r['x'])\n"
     );
-    let ok = |py: &Path| {
-        Command::new(py)
-            .args(["-c", &probe])
-            .current_dir(scratch)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if py.exists() && ok(&py) {
-        return Ok(py);
-    }
-    let python3 = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-    if !Command::new(&python3)
-        .arg("--version")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-    {
-        return Err(format!("no {python3} on PATH"));
-    }
-    std::fs::create_dir_all(venv.parent().expect("tmp")).map_err(|e| e.to_string())?;
-    if !py.exists() {
-        eprintln!("peer: creating {}", venv.display());
-        let out = Command::new(&python3)
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .output()
-            .map_err(|e| e.to_string())?;
-        if !out.status.success() {
-            return Err(format!(
-                "{python3} -m venv failed: {}",
-                String::from_utf8_lossy(&out.stderr).trim()
-            ));
-        }
-    }
-    eprintln!(
-        "peer: pip install casadi=={CASADI_VERSION} into {}",
-        venv.display()
-    );
-    let out = Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--disable-pip-version-check",
-            "--quiet",
-            &format!("casadi=={CASADI_VERSION}"),
-        ])
-        .output()
-        .map_err(|e| format!("pip: {e}"))?;
-    if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        return Err(format!(
-            "pip install casadi=={CASADI_VERSION} failed: {}",
-            err.trim().lines().last().unwrap_or("")
-        ));
-    }
-    if !ok(&py) {
-        return Err(format!(
-            "casadi {CASADI_VERSION} installed but its fatrop or ipopt plugin does not solve a test NLP"
-        ));
-    }
-    Ok(py)
+    venv::ensure(
+        target,
+        "peer-venv",
+        &[&format!("casadi=={CASADI_VERSION}")],
+        &probe,
+        scratch,
+    )
+    .map_err(|e| format!("{e} (casadi's fatrop or ipopt plugin must solve a test NLP)"))
 }
 
 pub(crate) fn aircraft_json(ac: &Aircraft) -> Value {

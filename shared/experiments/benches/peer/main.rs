@@ -51,6 +51,8 @@ use uavmp_pipeline::legs::solve_leg_from;
 mod casadi;
 mod legs;
 mod report;
+mod venv;
+use venv::{skip, target_dir};
 
 use casadi::*;
 use legs::*;
@@ -136,27 +138,6 @@ fn parse_args() -> Result<Args, String> {
 
 /// The workspace's target directory: CARGO_TARGET_DIR, else the first ancestor of this
 /// executable (target/release/deps/peer-…) that holds cargo's CACHEDIR.TAG.
-fn target_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("CARGO_TARGET_DIR") {
-        return PathBuf::from(d);
-    }
-    let exe = std::env::current_exe().expect("the bench's own path");
-    exe.ancestors()
-        .find(|p| p.join("CACHEDIR.TAG").exists())
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| {
-            exe.ancestors()
-                .nth(3)
-                .expect("target/…/deps/exe")
-                .to_path_buf()
-        })
-}
-
-fn skip(reason: &str) -> ! {
-    println!("SKIPPED: {reason}");
-    std::process::exit(0);
-}
-
 fn main() {
     let a = match parse_args() {
         Ok(a) => a,
