@@ -1,13 +1,16 @@
-//! Stage 2 against OR-Tools, side by side in one run, on the min-max mTSP benchmark (TSPLIB
-//! eil51, berlin52, eil76, rat99 with 2, 3, 5 and 7 salesmen from node 1; docs/benchmarks.md
-//! "Peer: OR-Tools"): for each case our heuristic, then OR-Tools' routing solver
+//! Stage 2 against OR-Tools, side by side in one run (docs/benchmarks.md "Peer: OR-Tools"):
+//! for each case our heuristic, then OR-Tools' routing solver
 //! (shared/experiments/peer/ortools_mtsp.py, in a venv under the target directory with
 //! `ortools` pinned to `ORTOOLS_VERSION`), each with the same time limit on one core, one at
-//! a time; both longest tours beside LKH-3's.
+//! a time; OR-Tools' routes are scored by our own `Problem::evaluate`. Two sets: the
+//! article-shaped missions of the random study's missions table (stage 1's flight times,
+//! λ = 0.5, F = λ·Σ + (1 − λ)·max), and with `--tsplib-dir` the min-max mTSP benchmark
+//! (TSPLIB eil51, berlin52, eil76, rat99 with 2, 3, 5 and 7 salesmen from node 1) beside
+//! LKH-3's longest tours.
 //!
-//! `cargo bench -p uavmp-experiments --bench peer_assign -- --tsplib-dir DIR [FILTER]
-//! [--seconds S] [--span-coefficient C]`. Without python3, pip or the network it prints
-//! SKIPPED and why.
+//! `cargo bench -p uavmp-experiments --bench peer_assign -- [--tsplib-dir DIR] [FILTER]
+//! [--seconds S] [--mission-seconds S] [--span-coefficient C]`. Without python3, pip or the
+//! network it prints SKIPPED and why.
 
 #[path = "peer/venv.rs"]
 mod venv;
@@ -18,7 +21,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 use uavmp_assign::tsplib::{LKH3_LONGEST_TOUR, SALESMEN, min_max_mtsp, parse_tsplib};
-use uavmp_assign::{HeuristicOptions, solve_heuristic};
+use uavmp_assign::{Assignment, HeuristicOptions, Problem, parse_problem, solve_heuristic};
+use uavmp_model::random::{RandomMissionSpec, random_mission};
+use uavmp_paths::mission_graph;
+use uavmp_pipeline::assignment::{CostTable, problem_document};
 use venv::{skip, target_dir};
 
 /// The OR-Tools release installed into the venv.
@@ -31,9 +37,13 @@ struct Args {
     /// A folder of TSPLIB .tsp files (eil51, berlin52, eil76, rat99).
     #[arg(long)]
     tsplib_dir: Option<PathBuf>,
-    /// Time limit of each solve, ours and OR-Tools' (s).
+    /// Time limit of each min-max mTSP solve, ours and OR-Tools' (s).
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
+    /// Time limit of each mission's solve, ours and OR-Tools' (s; `uavmp plan` gives
+    /// stage 2 one second).
+    #[arg(long, default_value_t = 1.0)]
+    mission_seconds: f64,
     /// OR-Tools' global span cost coefficient: the weight of the longest tour against the
     /// sum of the tours in its objective.
     #[arg(long, default_value_t = 100)]
@@ -43,14 +53,37 @@ struct Args {
     bench: bool,
 }
 
-/// OR-Tools' answer on one case.
+/// OR-Tools' answer on one case, scored by our evaluation.
 struct Theirs {
-    longest: Option<f64>,
+    /// (objective, longest route) of its routes; `None` without a solution or when its
+    /// routes use a forbidden edge.
+    score: Option<(f64, f64)>,
     solve_s: f64,
     status: String,
 }
 
-fn ortools(py: &Path, script: &Path, instance: &Value) -> Result<Theirs, String> {
+/// Solves `p` by OR-Tools in `seconds`.
+fn ortools(
+    py: &Path,
+    script: &Path,
+    p: &Problem,
+    seconds: f64,
+    span: u64,
+) -> Result<Theirs, String> {
+    let n = p.n_targets();
+    let matrices: Vec<Vec<Vec<Option<f64>>>> = (0..p.n_uavs())
+        .map(|u| {
+            (0..=n)
+                .map(|a| {
+                    (0..=n)
+                        .map(|b| Some(p.cost(u, a, b)).filter(|c| c.is_finite()))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    let instance = json!({"lambda": p.lambda(), "matrices": matrices, "time_limit_s": seconds,
+                          "span_coefficient": span});
     let mut child = Command::new(py)
         .arg(script)
         .stdin(Stdio::piped())
@@ -74,18 +107,106 @@ fn ortools(py: &Path, script: &Path, instance: &Value) -> Result<Theirs, String>
     }
     let v: Value = serde_json::from_slice(&out.stdout)
         .map_err(|e| format!("ortools_mtsp.py printed no JSON: {e}"))?;
+    let routes: Option<Vec<Vec<usize>>> = serde_json::from_value(v["routes"].clone())
+        .map_err(|e| format!("ortools_mtsp.py's routes: {e}"))?;
+    let score = routes
+        .and_then(|routes| p.evaluate(&Assignment { routes }).ok())
+        .map(|e| (e.objective, e.max));
     Ok(Theirs {
-        longest: v["longest"].as_f64(),
+        score,
         solve_s: v["solve_s"].as_f64().unwrap_or(f64::NAN),
         status: v["status"].as_str().unwrap_or("?").to_string(),
     })
 }
 
+/// Ours on `p` in `seconds`: (objective, longest route, time).
+fn ours(p: &Problem, seconds: f64) -> (f64, f64, f64) {
+    let ho = HeuristicOptions {
+        time_limit_s: seconds,
+        seed: 1,
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let h = solve_heuristic(p, &ho);
+    let secs = t.elapsed().as_secs_f64();
+    let e = p
+        .evaluate(&h.assignment)
+        .expect("the heuristic's routes are feasible");
+    (e.objective, e.max, secs)
+}
+
+fn mean_worst(g: &[f64]) -> String {
+    let worst = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mean = g.iter().sum::<f64>() / g.len().max(1) as f64;
+    format!(
+        "mean {mean:+.2} %, worst {worst:+.2} % over {} cases",
+        g.len()
+    )
+}
+
+/// The article-shaped missions: F of ours and of OR-Tools, OR-Tools' gap to ours.
+fn missions(py: &Path, script: &Path, a: &Args) {
+    let s = a.mission_seconds;
+    println!(
+        "## Article-shaped missions (stage 1's flight times, λ = 0.5): ours against OR-Tools {ORTOOLS_VERSION}, {s} s each"
+    );
+    println!();
+    println!(
+        "| mission | edges | ours F (s) | time | OR-Tools F (s) | vs ours | time | OR-Tools status |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    let mut gaps = Vec::new();
+    for (k, (uavs, targets)) in [(3, 10), (4, 16), (5, 22), (6, 28), (7, 34)]
+        .into_iter()
+        .enumerate()
+    {
+        let m = random_mission(&RandomMissionSpec {
+            uavs,
+            targets,
+            obstacles: targets / 2,
+            seed: 1 + k as u64,
+        });
+        if a.filter
+            .as_ref()
+            .is_some_and(|f| !m.name.contains(f.as_str()))
+        {
+            continue;
+        }
+        let edges = mission_graph(&m);
+        let doc = problem_document(&m, &CostTable::new(&edges), s, 1);
+        let p = parse_problem(&doc.to_string())
+            .expect("a valid PROBLEM")
+            .problem;
+        let (f, _, secs) = ours(&p, s);
+        let (their, gap, t, status) = match ortools(py, script, &p, s, a.span_coefficient) {
+            Ok(t) => match t.score {
+                Some((tf, _)) => {
+                    let g = 100.0 * (tf - f) / f;
+                    gaps.push(g);
+                    (
+                        format!("{tf:.1}"),
+                        format!("{g:+.2} %"),
+                        t.solve_s,
+                        t.status,
+                    )
+                }
+                None => ("none".into(), "—".into(), t.solve_s, t.status),
+            },
+            Err(e) => ("—".into(), "—".into(), f64::NAN, e),
+        };
+        println!(
+            "| {} | {} | {f:.1} | {secs:.1} s | {their} | {gap} | {t:.1} s | {status} |",
+            m.name,
+            edges.len()
+        );
+    }
+    println!();
+    println!("OR-Tools' F against ours: {}", mean_worst(&gaps));
+    println!();
+}
+
 fn main() {
     let a = <Args as clap::Parser>::parse();
-    let Some(dir) = a.tsplib_dir.clone().filter(|d| d.is_dir()) else {
-        skip("TSPLIB files not found (pass --tsplib-dir, a folder of TSPLIB .tsp files)");
-    };
     let target = target_dir();
     let scratch = target.join("tmp").join("peer-assign");
     if let Err(e) = std::fs::create_dir_all(&scratch) {
@@ -107,6 +228,13 @@ fn main() {
         Err(e) => skip(&e),
     };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("peer/ortools_mtsp.py");
+    missions(&py, &script, &a);
+    let Some(dir) = a.tsplib_dir.clone().filter(|d| d.is_dir()) else {
+        println!(
+            "min-max mTSP: TSPLIB files not found (pass --tsplib-dir, a folder of TSPLIB .tsp files): skipped"
+        );
+        return;
+    };
     let s = a.seconds;
     println!(
         "## Min-max mTSP: ours against OR-Tools {ORTOOLS_VERSION} (GLS, span coefficient {}), {s} s each, one at a time",
@@ -125,7 +253,6 @@ fn main() {
             continue;
         };
         let tsp = parse_tsplib(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let points: Vec<[f64; 2]> = tsp.nodes.iter().map(|&(_, x, y)| [x, y]).collect();
         for (k, &m) in SALESMEN.iter().enumerate() {
             if a.filter
                 .as_ref()
@@ -134,58 +261,36 @@ fn main() {
                 continue;
             }
             let (p, _) = min_max_mtsp(&tsp, m).expect("a valid instance");
-            let ho = HeuristicOptions {
-                time_limit_s: s,
-                seed: 1,
-                ..Default::default()
-            };
-            let t = Instant::now();
-            let h = solve_heuristic(&p, &ho);
-            let ours_s = t.elapsed().as_secs_f64();
-            let ours = p.evaluate(&h.assignment).expect("feasible").max;
-            let inst = json!({"points": points, "m": m, "depot": 0, "time_limit_s": s,
-                              "span_coefficient": a.span_coefficient});
+            let (_, longest, secs) = ours(&p, s);
             let gap = |v: f64| 100.0 * (v - refs[k]) / refs[k];
-            ours_gaps.push(gap(ours));
-            let theirs = match ortools(&py, &script, &inst) {
-                Ok(t) => t,
-                Err(e) => {
-                    println!(
-                        "| {name} | {m} | {:.2} | {ours:.2} | {:+.2} % | {ours_s:.1} s | {e} |",
-                        refs[k],
-                        gap(ours)
-                    );
-                    continue;
-                }
-            };
-            let (their, their_gap) = match theirs.longest {
-                Some(v) => {
-                    their_gaps.push(gap(v));
-                    (format!("{v:.2}"), format!("{:+.2} %", gap(v)))
-                }
-                None => ("none".to_string(), "—".to_string()),
-            };
+            ours_gaps.push(gap(longest));
+            let (their, their_gap, t, status) =
+                match ortools(&py, &script, &p, s, a.span_coefficient) {
+                    Ok(t) => match t.score {
+                        Some((_, v)) => {
+                            their_gaps.push(gap(v));
+                            (
+                                format!("{v:.2}"),
+                                format!("{:+.2} %", gap(v)),
+                                t.solve_s,
+                                t.status,
+                            )
+                        }
+                        None => ("none".into(), "—".into(), t.solve_s, t.status),
+                    },
+                    Err(e) => ("—".into(), "—".into(), f64::NAN, e),
+                };
             println!(
-                "| {name} | {m} | {:.2} | {ours:.2} | {:+.2} % | {ours_s:.1} s | {their} | {their_gap} | {:.1} s | {} |",
+                "| {name} | {m} | {:.2} | {longest:.2} | {:+.2} % | {secs:.1} s | {their} | {their_gap} | {t:.1} s | {status} |",
                 refs[k],
-                gap(ours),
-                theirs.solve_s,
-                theirs.status
+                gap(longest),
             );
         }
     }
-    let summary = |g: &[f64]| {
-        let worst = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let mean = g.iter().sum::<f64>() / g.len().max(1) as f64;
-        format!(
-            "mean {mean:+.2} %, worst {worst:+.2} % over {} cases",
-            g.len()
-        )
-    };
     println!();
     println!(
         "gap to LKH-3: ours {}; OR-Tools {}",
-        summary(&ours_gaps),
-        summary(&their_gaps)
+        mean_worst(&ours_gaps),
+        mean_worst(&their_gaps)
     );
 }

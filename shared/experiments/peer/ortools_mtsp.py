@@ -1,43 +1,72 @@
-"""OR-Tools' routing solver on a min-max multiple-TSP: the peer of our stage 2 in
-`cargo bench -p uavmp-assign --bench ortools` (docs/benchmarks.md "Peer: OR-Tools").
+"""OR-Tools' routing solver on a multi-base multiple TSP: the peer of our stage 2 in
+`cargo bench -p uavmp-experiments --bench peer_assign` (docs/benchmarks.md "Peer: OR-Tools").
 
-Reads one instance as JSON on stdin: {"points": [[x, y], ...], "m": salesmen,
-"depot": index, "time_limit_s": s, "span_coefficient": c}. Every salesman starts and ends
-at the depot; an idle one costs 0. Arc costs are the exact Euclidean distances scaled by
-SCALE and rounded (the solver needs integers); the objective is the sum of the arcs plus
-c times the longest tour (OR-Tools' global span cost, its way to a min-max objective).
-Writes {"longest": the longest tour in exact distances, "tours": [[node, ...], ...],
-"solve_s": wall time of the solve call, "status": OR-Tools' status name} on stdout.
+Reads one instance as JSON on stdin: {"lambda": λ, "matrices": one per UAV, each (n+1) rows
+of n+1 costs (null: forbidden), node n being the UAV's base (its entry when leaving, its
+exit when arriving), "time_limit_s": s, "span_coefficient": c}. The objective is ours,
+λ·Σ route costs + (1 − λ)·the longest route: arc costs weigh λ and OR-Tools' global span
+cost 1 − λ. With λ = 0 (the min-max mTSP) the arcs weigh 1 and the span c, OR-Tools' own
+way to a min-max objective (arcs of weight 0 leave its search without a guide). Costs are
+scaled by SCALE and rounded (the solver needs integers); a forbidden arc costs FORBIDDEN.
+Writes {"routes": per UAV the targets in order (null when no solution), "solve_s": wall
+time of the solve call, "status": OR-Tools' status name} on stdout.
 """
 import json
-import math
 import sys
 import time
 
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 SCALE = 1000
+WEIGHT = 100
+FORBIDDEN = 10**12
 
 
 def main():
     inst = json.load(sys.stdin)
-    pts, m, depot = inst["points"], int(inst["m"]), int(inst["depot"])
-    n = len(pts)
-    dist = [[math.dist(pts[i], pts[j]) for j in range(n)] for i in range(n)]
-    scaled = [[int(round(d * SCALE)) for d in row] for row in dist]
-    manager = pywrapcp.RoutingIndexManager(n, m, depot)
+    lam = float(inst["lambda"])
+    mats = inst["matrices"]
+    m = len(mats)
+    n = len(mats[0]) - 1
+    ints = [
+        [[FORBIDDEN if c is None else int(round(c * SCALE)) for c in row] for row in mat]
+        for mat in mats
+    ]
+    if lam > 0:
+        arc_w, span_w = round(lam * WEIGHT), round((1 - lam) * WEIGHT)
+    else:
+        arc_w, span_w = WEIGHT, round(float(inst.get("span_coefficient", 100)) * WEIGHT)
+    # Nodes: the n targets, then each UAV's start (n + v) and end (n + m + v).
+    starts = [n + v for v in range(m)]
+    ends = [n + m + v for v in range(m)]
+    manager = pywrapcp.RoutingIndexManager(n + 2 * m, m, starts, ends)
     routing = pywrapcp.RoutingModel(manager)
 
-    def arc(i, j):
-        return scaled[manager.IndexToNode(i)][manager.IndexToNode(j)]
+    def base(node):
+        return min(node, n)
 
-    transit = routing.RegisterTransitCallback(arc)
-    routing.SetArcCostEvaluatorOfAllVehicles(transit)
-    horizon = sum(max(row) for row in scaled)
-    routing.AddDimension(transit, 0, horizon, True, "length")
-    routing.GetDimensionOrDie("length").SetGlobalSpanCostCoefficient(
-        int(inst.get("span_coefficient", 100))
-    )
+    def transit_of(v):
+        def transit(i, j):
+            a, b = manager.IndexToNode(i), manager.IndexToNode(j)
+            return ints[v][base(a)][base(b)]
+
+        return transit
+
+    transits = [routing.RegisterTransitCallback(transit_of(v)) for v in range(m)]
+
+    def cost_of(v):
+        def cost(i, j):
+            a, b = manager.IndexToNode(i), manager.IndexToNode(j)
+            return arc_w * ints[v][base(a)][base(b)]
+
+        return cost
+
+    costs = [routing.RegisterTransitCallback(cost_of(v)) for v in range(m)]
+    for v in range(m):
+        routing.SetArcCostEvaluatorOfVehicle(costs[v], v)
+    horizon = FORBIDDEN * (n + 2)
+    routing.AddDimensionWithVehicleTransits(transits, 0, horizon, True, "cost")
+    routing.GetDimensionOrDie("cost").SetGlobalSpanCostCoefficient(span_w)
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = (
         routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
@@ -50,21 +79,16 @@ def main():
     sol = routing.SolveWithParameters(params)
     solve_s = time.perf_counter() - t0
     status = routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status())
-    out = {"status": status, "solve_s": solve_s}
-    if sol is None:
-        out.update(longest=None, tours=[])
-    else:
-        tours = []
+    routes = None
+    if sol is not None:
+        routes = []
         for v in range(m):
-            i, tour = routing.Start(v), []
+            i, route = sol.Value(routing.NextVar(routing.Start(v))), []
             while not routing.IsEnd(i):
-                tour.append(manager.IndexToNode(i))
+                route.append(manager.IndexToNode(i))
                 i = sol.Value(routing.NextVar(i))
-            tour.append(manager.IndexToNode(i))
-            tours.append(tour)
-        lengths = [sum(dist[a][b] for a, b in zip(t, t[1:])) for t in tours]
-        out.update(longest=max(lengths), tours=tours)
-    json.dump(out, sys.stdout)
+            routes.append(route)
+    json.dump({"routes": routes, "solve_s": solve_s, "status": status}, sys.stdout)
     print()
 
 
