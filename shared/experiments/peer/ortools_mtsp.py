@@ -42,31 +42,31 @@ def main():
     manager = pywrapcp.RoutingIndexManager(n + 2 * m, m, starts, ends)
     routing = pywrapcp.RoutingModel(manager)
 
-    def base(node):
-        return min(node, n)
+    nodes = n + 2 * m
+    # The costs as matrices over all nodes, evaluated in OR-Tools' C++ (a Python callback
+    # per arc would cost OR-Tools most of its time); one matrix for all UAVs when their
+    # costs are the same (the min-max mTSP), which lets its search treat them alike.
+    def full(mat, w):
+        return [[w * mat[min(a, n)][min(b, n)] for b in range(nodes)] for a in range(nodes)]
 
-    def transit_of(v):
-        def transit(i, j):
-            a, b = manager.IndexToNode(i), manager.IndexToNode(j)
-            return ints[v][base(a)][base(b)]
-
-        return transit
-
-    transits = [routing.RegisterTransitCallback(transit_of(v)) for v in range(m)]
-
-    def cost_of(v):
-        def cost(i, j):
-            a, b = manager.IndexToNode(i), manager.IndexToNode(j)
-            return arc_w * ints[v][base(a)][base(b)]
-
-        return cost
-
-    costs = [routing.RegisterTransitCallback(cost_of(v)) for v in range(m)]
-    for v in range(m):
-        routing.SetArcCostEvaluatorOfVehicle(costs[v], v)
-    horizon = FORBIDDEN * (n + 2)
-    routing.AddDimensionWithVehicleTransits(transits, 0, horizon, True, "cost")
+    same = all(mat == ints[0] for mat in ints)
+    kinds = [ints[0]] if same else ints
+    transits = [routing.RegisterTransitMatrix(full(mat, 1)) for mat in kinds]
+    costs = [routing.RegisterTransitMatrix(full(mat, arc_w)) for mat in kinds]
+    if same:
+        routing.SetArcCostEvaluatorOfAllVehicles(costs[0])
+        routing.AddDimension(transits[0], 0, FORBIDDEN * (n + 2), True, "cost")
+    else:
+        for v in range(m):
+            routing.SetArcCostEvaluatorOfVehicle(costs[v], v)
+        routing.AddDimensionWithVehicleTransits(
+            transits, 0, FORBIDDEN * (n + 2), True, "cost"
+        )
     routing.GetDimensionOrDie("cost").SetGlobalSpanCostCoefficient(span_w)
+    # An idle UAV still flies from its entry to its exit, and that costs (ours counts it):
+    # OR-Tools counts an empty route as free unless told.
+    for v in range(m):
+        routing.SetVehicleUsedWhenEmpty(True, v)
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = (
         routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
