@@ -135,7 +135,40 @@ fn ours(p: &Problem, seconds: f64) -> (f64, f64, f64) {
     (e.objective, e.max, secs)
 }
 
+/// OR-Tools' cells of a table row: its value (`pick` of its score), the value's gap to
+/// `reference` (also pushed to `gaps`), its time and its status.
+fn cells(
+    r: Result<Theirs, String>,
+    pick: fn((f64, f64)) -> f64,
+    reference: f64,
+    decimals: usize,
+    gaps: &mut Vec<f64>,
+) -> [String; 4] {
+    match r {
+        Ok(t) => {
+            let time = format!("{:.1} s", t.solve_s);
+            match t.score.map(pick) {
+                Some(v) => {
+                    let g = 100.0 * (v - reference) / reference;
+                    gaps.push(g);
+                    [
+                        format!("{v:.decimals$}"),
+                        format!("{g:+.2} %"),
+                        time,
+                        t.status,
+                    ]
+                }
+                None => ["none".into(), "—".into(), time, t.status],
+            }
+        }
+        Err(e) => ["—".into(), "—".into(), "—".into(), e],
+    }
+}
+
 fn mean_worst(g: &[f64]) -> String {
+    if g.is_empty() {
+        return "no cases".into();
+    }
     let worst = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mean = g.iter().sum::<f64>() / g.len().max(1) as f64;
     format!(
@@ -178,24 +211,15 @@ fn missions(py: &Path, script: &Path, a: &Args) {
             .expect("a valid PROBLEM")
             .problem;
         let (f, _, secs) = ours(&p, s);
-        let (their, gap, t, status) = match ortools(py, script, &p, s, a.span_coefficient) {
-            Ok(t) => match t.score {
-                Some((tf, _)) => {
-                    let g = 100.0 * (tf - f) / f;
-                    gaps.push(g);
-                    (
-                        format!("{tf:.1}"),
-                        format!("{g:+.2} %"),
-                        t.solve_s,
-                        t.status,
-                    )
-                }
-                None => ("none".into(), "—".into(), t.solve_s, t.status),
-            },
-            Err(e) => ("—".into(), "—".into(), f64::NAN, e),
-        };
+        let [their, gap, t, status] = cells(
+            ortools(py, script, &p, s, a.span_coefficient),
+            |(objective, _)| objective,
+            f,
+            1,
+            &mut gaps,
+        );
         println!(
-            "| {} | {} | {f:.1} | {secs:.1} s | {their} | {gap} | {t:.1} s | {status} |",
+            "| {} | {} | {f:.1} | {secs:.1} s | {their} | {gap} | {t} | {status} |",
             m.name,
             edges.len()
         );
@@ -264,24 +288,15 @@ fn main() {
             let (_, longest, secs) = ours(&p, s);
             let gap = |v: f64| 100.0 * (v - refs[k]) / refs[k];
             ours_gaps.push(gap(longest));
-            let (their, their_gap, t, status) =
-                match ortools(&py, &script, &p, s, a.span_coefficient) {
-                    Ok(t) => match t.score {
-                        Some((_, v)) => {
-                            their_gaps.push(gap(v));
-                            (
-                                format!("{v:.2}"),
-                                format!("{:+.2} %", gap(v)),
-                                t.solve_s,
-                                t.status,
-                            )
-                        }
-                        None => ("none".into(), "—".into(), t.solve_s, t.status),
-                    },
-                    Err(e) => ("—".into(), "—".into(), f64::NAN, e),
-                };
+            let [their, their_gap, t, status] = cells(
+                ortools(&py, &script, &p, s, a.span_coefficient),
+                |(_, longest)| longest,
+                refs[k],
+                2,
+                &mut their_gaps,
+            );
             println!(
-                "| {name} | {m} | {:.2} | {longest:.2} | {:+.2} % | {secs:.1} s | {their} | {their_gap} | {t:.1} s | {status} |",
+                "| {name} | {m} | {:.2} | {longest:.2} | {:+.2} % | {secs:.1} s | {their} | {their_gap} | {t} | {status} |",
                 refs[k],
                 gap(longest),
             );
