@@ -219,9 +219,11 @@ pub fn plan(
     let progress = |done: usize, total: usize| bar.show("GPM legs", done, total);
     // --refine-rounds over the mission's own `refine_rounds`.
     let r = match refine_rounds.or(m.refine_rounds.map(|n| n as usize)) {
-        Some(n) => uavmp_pipeline::plan_mission_refined(&m, &opts, n, &progress)?,
-        None => plan_mission(&m, &opts, &progress)?,
+        Some(n) => uavmp_pipeline::plan_mission_refined(&m, &opts, n, &progress),
+        None => plan_mission(&m, &opts, &progress),
     };
+    bar.finish();
+    let r = r?;
     println!(
         "stage 1: edge graph in {:.0} ms; stage 2: assignment in {:.0} ms; stage 3: {} legs in {:.0} ms",
         r.timings_ms.edges,

@@ -14,13 +14,22 @@ pub struct Progress {
 
 #[derive(Default)]
 struct Inner {
-    /// The time and count of the first report: the rate is measured from there, so work
-    /// resumed from an earlier run does not make the rest look fast.
+    /// The time and count of the first report of the current label and total: the rate is
+    /// measured from there, so work resumed from an earlier run (or a round of the closed
+    /// loop, or a mission's planning) does not skew it.
     first: Option<(Instant, usize)>,
-    /// The label, tenth and count of the last line written.
-    last: Option<(String, usize, usize)>,
+    /// The last report taken: label, total, tenth and count.
+    last: Option<Report>,
     /// A terminal line not yet ended.
     open: bool,
+}
+
+#[derive(PartialEq)]
+struct Report {
+    label: String,
+    total: usize,
+    tenth: usize,
+    done: usize,
 }
 
 impl Progress {
@@ -36,9 +45,12 @@ impl Progress {
         }
     }
 
-    /// `label [####....] done/total  E s elapsed, ~L s left`.
+    /// `label [####....] done/total  E s elapsed, ~L s left`. Safe to call from many
+    /// threads: a count older than one already taken is dropped.
     pub fn show(&self, label: &str, done: usize, total: usize) {
-        if let Some(text) = self.render(label, done, total) {
+        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(text) = self.render(&mut inner, label, done, total) {
+            // written under the lock, so that lines come out in the order they were made
             let mut err = std::io::stderr().lock();
             let _ = err.write_all(text.as_bytes());
             let _ = err.flush();
@@ -46,22 +58,33 @@ impl Progress {
     }
 
     /// What [`Progress::show`] writes, if anything.
-    fn render(&self, label: &str, done: usize, total: usize) -> Option<String> {
-        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        let (t0, base) = *inner.first.get_or_insert((Instant::now(), done));
+    fn render(&self, inner: &mut Inner, label: &str, done: usize, total: usize) -> Option<String> {
         let tenth = (done * 10).checked_div(total).unwrap_or(10);
-        let repeat = inner.last.as_ref().is_some_and(|(l, t, d)| {
-            l == label
-                && if self.terminal {
-                    !inner.open && *d == done
+        let now = Report {
+            label: label.to_string(),
+            total,
+            tenth,
+            done,
+        };
+        let same_work = |r: &Report| r.label == label && r.total == total;
+        match &inner.last {
+            // Threads report their counts in any order: an older one is dropped. After a
+            // finished count a lower one is a new round (the closed loop counts each anew).
+            Some(r) if same_work(r) && done < r.done && r.done < total => return None,
+            Some(r) if same_work(r) && done >= r.done => {
+                let repeat = if self.terminal {
+                    !inner.open && r.done == done
                 } else {
-                    *t == tenth
+                    r.tenth == tenth
+                };
+                if repeat {
+                    return None;
                 }
-        });
-        if repeat {
-            return None;
+            }
+            _ => inner.first = Some((Instant::now(), done)),
         }
-        inner.last = Some((label.to_string(), tenth, done));
+        inner.last = Some(now);
+        let (t0, base) = inner.first.expect("set above");
         let width = 30;
         let filled = (done * width)
             .checked_div(total)
@@ -90,7 +113,11 @@ impl Progress {
             return Some(format!("{line}\n"));
         }
         inner.open = !(total > 0 && done >= total);
-        Some(format!("\r{line}   {}", if inner.open { "" } else { "\n" }))
+        // \x1b[K clears what a longer line before left on the right
+        Some(format!(
+            "\r\x1b[K{line}{}",
+            if inner.open { "" } else { "\n" }
+        ))
     }
 
     /// Ends a line left open on a terminal (before other output, or when work stops early).
@@ -106,39 +133,59 @@ impl Progress {
 mod tests {
     use super::*;
 
+    impl Progress {
+        fn render_now(&self, label: &str, done: usize, total: usize) -> Option<String> {
+            let mut inner = self.inner.lock().unwrap();
+            self.render(&mut inner, label, done, total)
+        }
+    }
+
     #[test]
     fn a_log_gets_a_line_per_tenth_and_per_state() {
         let p = Progress::to(false);
         let lines: Vec<String> = (1..=41)
-            .filter_map(|d| p.render("GPM legs", d, 41))
+            .filter_map(|d| p.render_now("GPM legs", d, 41))
             .collect();
         assert_eq!(lines.len(), 11, "{lines:?}");
         assert!(lines.iter().all(|l| l.ends_with('\n') && !l.contains('\r')));
         assert!(lines[10].starts_with("GPM legs [##############################] 41/41"));
         let p = Progress::to(false);
-        assert!(p.render("planning", 0, 0).is_some());
-        assert!(p.render("planning", 0, 0).is_none());
-        assert!(p.render("running", 0, 40).is_some());
-        assert!(p.render("running", 3, 40).is_none());
-        assert!(p.render("running", 4, 40).is_some());
+        assert!(p.render_now("planning", 0, 0).is_some());
+        assert!(p.render_now("planning", 0, 0).is_none());
+        assert!(p.render_now("running", 0, 40).is_some());
+        assert!(p.render_now("running", 3, 40).is_none());
+        assert!(p.render_now("running", 4, 40).is_some());
     }
 
     #[test]
     fn a_terminal_gets_every_count_redrawn_and_the_last_ends_its_line() {
         let p = Progress::to(true);
-        let lines: Vec<String> = (1..=4).filter_map(|d| p.render("samples", d, 4)).collect();
+        let lines: Vec<String> = (1..=4)
+            .filter_map(|d| p.render_now("samples", d, 4))
+            .collect();
         assert_eq!(lines.len(), 4);
         assert!(lines.iter().all(|l| l.starts_with('\r')));
         assert!(lines[3].ends_with('\n') && !lines[2].ends_with('\n'));
         assert!(lines[0].contains("time left not known yet"));
         assert!(lines[1].contains("s left"));
         // a state with nothing to count stays on its line; a finished count is not redrawn
-        let planning = p.render("planning", 0, 0).unwrap();
+        let planning = p.render_now("planning", 0, 0).unwrap();
         assert!(
-            !planning.ends_with('\n') && !planning.contains('['),
+            !planning.ends_with('\n') && !planning.contains("0/0"),
             "{planning:?}"
         );
-        assert!(p.render("done", 4, 4).unwrap().ends_with('\n'));
-        assert!(p.render("done", 4, 4).is_none());
+        assert!(p.render_now("done", 4, 4).unwrap().ends_with('\n'));
+        assert!(p.render_now("done", 4, 4).is_none());
+    }
+
+    #[test]
+    fn counts_out_of_order_are_dropped_and_a_new_round_starts_anew() {
+        let p = Progress::to(true);
+        assert!(p.render_now("GPM legs", 2, 8).is_some());
+        assert!(p.render_now("GPM legs", 1, 8).is_none());
+        assert!(p.render_now("GPM legs", 8, 8).unwrap().ends_with('\n'));
+        // the next round of the closed loop: the same label and total, counted from 1
+        let next = p.render_now("GPM legs", 1, 8).unwrap();
+        assert!(next.contains(" 1/8 ") && next.contains("time left not known yet"));
     }
 }

@@ -185,8 +185,10 @@ pub fn submit(
         .map_err(|e| anyhow!("{e}"))?;
     let bar = crate::progress::Progress::new();
     loop {
-        let st = ask(&s, &keys::status(&client, &id), Vec::new(), z.timeout())?;
+        let st = ask(&s, &keys::status(&client, &id), Vec::new(), z.timeout());
+        let st = st.inspect_err(|_| bar.finish())?;
         if let Some(e) = error_of(&st) {
+            bar.finish();
             bail!("status of {id}: {e}");
         }
         let state = st["state"].as_str().unwrap_or("?").to_string();

@@ -126,8 +126,9 @@ impl Proc {
     }
 
     /// SIGSTOP: the process keeps its sockets open but does nothing, so a job sent to it
-    /// stays in flight until it is killed or [`Proc::resume`]d (`kill` the command: the
-    /// workspace has no `unsafe`, and std can only send SIGKILL).
+    /// stays unanswered — until it is killed or [`Proc::resume`]d, or until zenoh's lease
+    /// (10 s) ends its session (`kill` the command: the workspace has no `unsafe`, and std
+    /// can only send SIGKILL).
     pub fn freeze(&mut self) {
         self.signal("-STOP");
     }
@@ -258,6 +259,29 @@ impl Stack {
             c.log_text(),
             self.workers.last().unwrap().log_text()
         );
+    }
+
+    /// Waits until the coordinator has handed leg `leg` of mission `id` to a worker: it
+    /// stores the leg's attempt count right before it sends the job. False on timeout.
+    pub fn wait_dispatched(&self, id: &str, leg: u32, timeout: Duration) -> bool {
+        let file = self
+            .dir
+            .join("state/missions")
+            .join(id)
+            .join("attempts.json");
+        let t0 = Instant::now();
+        while t0.elapsed() < timeout {
+            let attempts: Option<std::collections::HashMap<String, u32>> = std::fs::read(&file)
+                .ok()
+                .and_then(|b| serde_json::from_slice(&b).ok());
+            if attempts.is_some_and(|a| a.get(&leg.to_string()).is_some_and(|&n| n > 0)) {
+                // the query leaves within microseconds of the write
+                std::thread::sleep(Duration::from_millis(100));
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
     }
 
     pub fn worker(&mut self, id: &str) -> &mut Proc {
@@ -426,23 +450,8 @@ pub fn submit_tiny(s: &zenoh::Session) -> String {
         .to_string()
 }
 
-/// Polls the status until the mission is no longer `planning` (its legs are queued, and a
-/// free worker has been handed one), up to `timeout`; the last status.
-pub fn wait_running(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
-    wait_state(s, id, timeout, |state| state != "planning")
-}
-
 /// Polls the status until `done` (or `failed`), up to `timeout`; the last status.
 pub fn wait_done(s: &zenoh::Session, id: &str, timeout: Duration) -> Value {
-    wait_state(s, id, timeout, |state| state == "done" || state == "failed")
-}
-
-fn wait_state(
-    s: &zenoh::Session,
-    id: &str,
-    timeout: Duration,
-    reached: impl Fn(&str) -> bool,
-) -> Value {
     let t0 = Instant::now();
     loop {
         let st = ask(
@@ -451,7 +460,8 @@ fn wait_state(
             Vec::new(),
             Duration::from_secs(60),
         );
-        if reached(st["state"].as_str().unwrap_or("")) || t0.elapsed() > timeout {
+        let state = st["state"].as_str().unwrap_or("");
+        if state == "done" || state == "failed" || t0.elapsed() > timeout {
             return st;
         }
         std::thread::sleep(Duration::from_millis(200));

@@ -172,9 +172,13 @@ fn a_worker_killed_mid_leg_loses_no_leg() {
     st.worker("doomed").freeze();
     let s = st.client();
     let id = submit_tiny(&s);
-    let stt = wait_running(&s, &id, Duration::from_secs(120));
-    assert_eq!(stt["state"], "running", "{stt}\n{}", st.logs());
-    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        st.wait_dispatched(&id, 0, Duration::from_secs(120)),
+        "{}",
+        st.logs()
+    );
+    let clog = st.coordinator.as_ref().unwrap().log_text();
+    assert!(!clog.contains("worker doomed is gone"), "{clog}");
     st.worker("doomed").kill();
     st.start_worker("rescuer");
     let stt = wait_done(&s, &id, Duration::from_secs(300));
@@ -182,7 +186,10 @@ fn a_worker_killed_mid_leg_loses_no_leg() {
     let r = result(&s, &id);
     assert_eq!(leg_keys(&r), vec![(1, 0), (1, 1), (2, 0), (2, 1)]);
     let clog = st.coordinator.as_ref().unwrap().log_text();
-    assert!(clog.contains("dispatching again"), "{clog}");
+    assert!(
+        clog.contains(&format!("leg 0 of {id} on doomed:")) && clog.contains("dispatching again"),
+        "{clog}"
+    );
     assert!(clog.contains("worker doomed is gone"), "{clog}");
     let local = plan_in_process(&tiny_mission(), &st.dir.join("local"));
     assert_same_plan(&local, &r);
@@ -197,14 +204,20 @@ fn a_restarted_coordinator_finishes_the_missions_it_accepted() {
     st.worker("w").freeze();
     let s = st.client();
     let id = submit_tiny(&s);
-    let stt = wait_running(&s, &id, Duration::from_secs(120));
-    assert_eq!(stt["state"], "running", "{stt}\n{}", st.logs());
+    assert!(
+        st.wait_dispatched(&id, 0, Duration::from_secs(120)),
+        "{}",
+        st.logs()
+    );
     st.coordinator.as_mut().unwrap().kill();
     std::thread::sleep(Duration::from_millis(300));
     st.start_coordinator();
     st.worker("w").resume();
     let clog = st.coordinator.as_ref().unwrap().log_text();
-    assert!(clog.contains(&format!("resuming mission {id}")), "{clog}");
+    assert!(
+        clog.contains(&format!("resuming mission {id} (0/4 legs stored)")),
+        "{clog}"
+    );
     let s = st.client();
     let stt = wait_done(&s, &id, Duration::from_secs(300));
     assert_eq!(stt["state"], "done", "{stt}\n{}", st.logs());

@@ -22,7 +22,8 @@ use std::process::{Command, Stdio};
 use std::time::Instant;
 use uavmp_assign::tsplib::{LKH3_LONGEST_TOUR, SALESMEN, min_max_mtsp, parse_tsplib};
 use uavmp_assign::{Assignment, HeuristicOptions, Problem, parse_problem, solve_heuristic};
-use uavmp_model::random::{RandomMissionSpec, random_mission};
+use uavmp_experiments::random::study_missions;
+use uavmp_model::random::random_mission;
 use uavmp_paths::mission_graph;
 use uavmp_pipeline::assignment::{CostTable, problem_document};
 use venv::{skip, target_dir};
@@ -44,8 +45,9 @@ struct Args {
     /// stage 2 one second).
     #[arg(long, default_value_t = 1.0)]
     mission_seconds: f64,
-    /// OR-Tools' global span cost coefficient: the weight of the longest tour against the
-    /// sum of the tours in its objective.
+    /// OR-Tools' global span cost coefficient on the min-max mTSP: the weight of the
+    /// longest tour against the sum of the tours in its objective (the missions' objective,
+    /// λ = 0.5, fixes both weights: this has no effect there).
     #[arg(long, default_value_t = 100)]
     span_coefficient: u64,
     /// Passed by `cargo bench`; ignored.
@@ -55,8 +57,8 @@ struct Args {
 
 /// OR-Tools' answer on one case, scored by our evaluation.
 struct Theirs {
-    /// (objective, longest route) of its routes; `None` without a solution or when its
-    /// routes use a forbidden edge.
+    /// (objective, longest route) of its routes; `None` without a solution or when our
+    /// evaluation refuses its routes (the status then says why).
     score: Option<(f64, f64)>,
     solve_s: f64,
     status: String,
@@ -91,14 +93,15 @@ fn ortools(
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", py.display()))?;
-    child
+    // A script that dies before it reads (an import error) breaks the pipe: its stderr
+    // says why, so it is read either way.
+    let written = child
         .stdin
         .take()
         .expect("piped")
-        .write_all(instance.to_string().as_bytes())
-        .map_err(|e| format!("writing the instance: {e}"))?;
+        .write_all(instance.to_string().as_bytes());
     let out = child.wait_with_output().map_err(|e| e.to_string())?;
-    if !out.status.success() {
+    if written.is_err() || !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
         return Err(format!(
             "ortools_mtsp.py failed: {}",
@@ -109,13 +112,19 @@ fn ortools(
         .map_err(|e| format!("ortools_mtsp.py printed no JSON: {e}"))?;
     let routes: Option<Vec<Vec<usize>>> = serde_json::from_value(v["routes"].clone())
         .map_err(|e| format!("ortools_mtsp.py's routes: {e}"))?;
-    let score = routes
-        .and_then(|routes| p.evaluate(&Assignment { routes }).ok())
-        .map(|e| (e.objective, e.max));
+    let mut status = v["status"].as_str().unwrap_or("?").to_string();
+    let score = match routes.map(|routes| p.evaluate(&Assignment { routes })) {
+        Some(Ok(e)) => Some((e.objective, e.max)),
+        Some(Err(e)) => {
+            status = format!("{status}; its routes refused: {e}");
+            None
+        }
+        None => None,
+    };
     Ok(Theirs {
         score,
         solve_s: v["solve_s"].as_f64().unwrap_or(f64::NAN),
-        status: v["status"].as_str().unwrap_or("?").to_string(),
+        status,
     })
 }
 
@@ -189,16 +198,8 @@ fn missions(py: &Path, script: &Path, a: &Args) {
     );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut gaps = Vec::new();
-    for (k, (uavs, targets)) in [(3, 10), (4, 16), (5, 22), (6, 28), (7, 34)]
-        .into_iter()
-        .enumerate()
-    {
-        let m = random_mission(&RandomMissionSpec {
-            uavs,
-            targets,
-            obstacles: targets / 2,
-            seed: 1 + k as u64,
-        });
+    for spec in study_missions(5, 1) {
+        let m = random_mission(&spec);
         if a.filter
             .as_ref()
             .is_some_and(|f| !m.name.contains(f.as_str()))

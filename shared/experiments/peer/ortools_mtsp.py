@@ -5,9 +5,10 @@ Reads one instance as JSON on stdin: {"lambda": λ, "matrices": one per UAV, eac
 of n+1 costs (null: forbidden), node n being the UAV's base (its entry when leaving, its
 exit when arriving), "time_limit_s": s, "span_coefficient": c}. The objective is ours,
 λ·Σ route costs + (1 − λ)·the longest route: arc costs weigh λ and OR-Tools' global span
-cost 1 − λ. With λ = 0 (the min-max mTSP) the arcs weigh 1 and the span c, OR-Tools' own
+cost 1 − λ (in steps of 1/WEIGHT). With λ = 0 (the min-max mTSP) the arcs weigh 1 and the span c, OR-Tools' own
 way to a min-max objective (arcs of weight 0 leave its search without a guide). Costs are
-scaled by SCALE and rounded (the solver needs integers); a forbidden arc costs FORBIDDEN.
+scaled by SCALE and rounded (the solver needs integers); a forbidden arc costs more than
+any route of allowed arcs.
 Writes {"routes": per UAV the targets in order (null when no solution), "solve_s": wall
 time of the solve call, "status": OR-Tools' status name} on stdout.
 """
@@ -18,8 +19,7 @@ import time
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
 SCALE = 1000
-WEIGHT = 100
-FORBIDDEN = 10**12
+WEIGHT = 10**4
 
 
 def main():
@@ -28,13 +28,14 @@ def main():
     mats = inst["matrices"]
     m = len(mats)
     n = len(mats[0]) - 1
+    finite = [int(round(c * SCALE)) for mat in mats for row in mat for c in row if c is not None]
+    forbidden = (n + 1) * max(finite + [1]) + 1
     ints = [
-        [[FORBIDDEN if c is None else int(round(c * SCALE)) for c in row] for row in mat]
+        [[forbidden if c is None else int(round(c * SCALE)) for c in row] for row in mat]
         for mat in mats
     ]
-    if lam > 0:
-        arc_w, span_w = round(lam * WEIGHT), round((1 - lam) * WEIGHT)
-    else:
+    arc_w, span_w = round(lam * WEIGHT), round((1 - lam) * WEIGHT)
+    if arc_w == 0:
         arc_w, span_w = WEIGHT, round(float(inst.get("span_coefficient", 100)) * WEIGHT)
     # Nodes: the n targets, then each UAV's start (n + v) and end (n + m + v).
     starts = [n + v for v in range(m)]
@@ -55,12 +56,12 @@ def main():
     costs = [routing.RegisterTransitMatrix(full(mat, arc_w)) for mat in kinds]
     if same:
         routing.SetArcCostEvaluatorOfAllVehicles(costs[0])
-        routing.AddDimension(transits[0], 0, FORBIDDEN * (n + 2), True, "cost")
+        routing.AddDimension(transits[0], 0, forbidden * (n + 2), True, "cost")
     else:
         for v in range(m):
             routing.SetArcCostEvaluatorOfVehicle(costs[v], v)
         routing.AddDimensionWithVehicleTransits(
-            transits, 0, FORBIDDEN * (n + 2), True, "cost"
+            transits, 0, forbidden * (n + 2), True, "cost"
         )
     routing.GetDimensionOrDie("cost").SetGlobalSpanCostCoefficient(span_w)
     # An idle UAV still flies from its entry to its exit, and that costs (ours counts it):

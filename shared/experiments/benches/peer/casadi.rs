@@ -29,7 +29,13 @@ pub(crate) fn ensure_venv(target: &Path, scratch: &Path) -> Result<PathBuf, Stri
         &probe,
         scratch,
     )
-    .map_err(|e| format!("{e} (casadi's fatrop or ipopt plugin must solve a test NLP)"))
+    .map_err(|e| {
+        if e.contains(venv::PROBE_FAILS) {
+            format!("{e}: casadi's fatrop or ipopt plugin does not solve a test NLP")
+        } else {
+            e
+        }
+    })
 }
 
 pub(crate) fn aircraft_json(ac: &Aircraft) -> Value {

@@ -136,8 +136,6 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// The workspace's target directory: CARGO_TARGET_DIR, else the first ancestor of this
-/// executable (target/release/deps/peer-…) that holds cargo's CACHEDIR.TAG.
 fn main() {
     let a = match parse_args() {
         Ok(a) => a,

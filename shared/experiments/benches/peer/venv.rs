@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-/// The target directory the bench was built in.
+/// The workspace's target directory: CARGO_TARGET_DIR, else the first ancestor of this
+/// executable (target/release/deps/<bench>-…) that holds cargo's CACHEDIR.TAG.
 pub(crate) fn target_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("CARGO_TARGET_DIR") {
         return PathBuf::from(d);
@@ -26,6 +27,9 @@ pub(crate) fn skip(reason: &str) -> ! {
     println!("SKIPPED: {reason}");
     std::process::exit(0);
 }
+
+/// How [`ensure`] says that the packages installed but their probe failed.
+pub(crate) const PROBE_FAILS: &str = "its probe fails";
 
 /// `target/tmp/NAME`'s python, with `packages` (pip requirement strings) installed and
 /// `probe` (Python source, run in `scratch`) passing; made or completed when it does not.
@@ -96,7 +100,7 @@ pub(crate) fn ensure(
         ));
     }
     if !ok(&py) {
-        return Err(format!("{wanted} installed but its probe fails"));
+        return Err(format!("{wanted} installed but {PROBE_FAILS}"));
     }
     Ok(py)
 }

@@ -358,19 +358,29 @@ pub(crate) fn run_study(
     Ok((config_file, samples_file, total, done.len()))
 }
 
+/// The study's `count` random missions from `seed` on: 3 UAVs × 10 targets up to 7 × 34,
+/// half as many domes as targets, seeds `seed`, `seed + 1`, … (`missions.csv`; also the
+/// stage-2 peer bench's missions).
+pub fn study_missions(count: usize, seed: u64) -> Vec<RandomMissionSpec> {
+    let steps = count.max(2).saturating_sub(1).max(1);
+    (0..count)
+        .map(|k| {
+            let targets = (10 + (k * 24) / steps).min(34);
+            RandomMissionSpec {
+                uavs: (3 + (k * 4) / steps).min(7),
+                targets,
+                obstacles: targets / 2,
+                seed: seed + k as u64,
+            }
+        })
+        .collect()
+}
+
 fn missions_table(out: &Path, opts: &RandomOptions) -> Result<Vec<PathBuf>, ExperimentError> {
     let mut t = String::from(
         "mission,uavs,targets,obstacles,edges,edges_ms,assign_ms,objective_s,proven_optimal\n",
     );
-    for k in 0..opts.missions {
-        let uavs = 3 + (k * 4) / opts.missions.max(2).saturating_sub(1).max(1);
-        let targets = 10 + (k * 24) / opts.missions.max(2).saturating_sub(1).max(1);
-        let spec = RandomMissionSpec {
-            uavs: uavs.min(7),
-            targets: targets.min(34),
-            obstacles: targets.min(34) / 2,
-            seed: opts.seed + k as u64,
-        };
+    for spec in study_missions(opts.missions, opts.seed) {
         let m = random_mission(&spec);
         let t0 = Instant::now();
         let edges = mission_graph(&m);
