@@ -138,14 +138,19 @@ mod tests {
             let mut inner = self.inner.lock().unwrap();
             self.render(&mut inner, label, done, total)
         }
+
+        /// What counting 1..=total writes.
+        fn count_all(&self, label: &str, total: usize) -> Vec<String> {
+            (1..=total)
+                .filter_map(|d| self.render_now(label, d, total))
+                .collect()
+        }
     }
 
     #[test]
     fn a_log_gets_a_line_per_tenth_and_per_state() {
         let p = Progress::to(false);
-        let lines: Vec<String> = (1..=41)
-            .filter_map(|d| p.render_now("GPM legs", d, 41))
-            .collect();
+        let lines = p.count_all("GPM legs", 41);
         assert_eq!(lines.len(), 11, "{lines:?}");
         assert!(lines.iter().all(|l| l.ends_with('\n') && !l.contains('\r')));
         assert!(lines[10].starts_with("GPM legs [##############################] 41/41"));
@@ -160,9 +165,7 @@ mod tests {
     #[test]
     fn a_terminal_gets_every_count_redrawn_and_the_last_ends_its_line() {
         let p = Progress::to(true);
-        let lines: Vec<String> = (1..=4)
-            .filter_map(|d| p.render_now("samples", d, 4))
-            .collect();
+        let lines = p.count_all("samples", 4);
         assert_eq!(lines.len(), 4);
         assert!(lines.iter().all(|l| l.starts_with('\r')));
         assert!(lines[3].ends_with('\n') && !lines[2].ends_with('\n'));
