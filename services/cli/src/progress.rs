@@ -2,6 +2,7 @@
 //! whole lines at each tenth of the work and at each change of state, so that a log does
 //! not fill with carriage returns.
 
+use std::collections::VecDeque;
 use std::io::{IsTerminal, Write};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -14,10 +15,12 @@ pub struct Progress {
 
 #[derive(Default)]
 struct Inner {
-    /// The time and count of the first report of the current label and total: the rate is
-    /// measured from there, so work resumed from an earlier run (or a round of the closed
-    /// loop, or a mission's planning) does not skew it.
-    first: Option<(Instant, usize)>,
+    /// Time and count of the reports of the current label and total over the last fifth of
+    /// the work: the time left is estimated from their rate, so work resumed from an earlier
+    /// run (or a round of the closed loop, or a mission's planning) does not skew it, and
+    /// work that slows down as it goes (the random study's harder classes come last) is not
+    /// promised at its early pace.
+    counts: VecDeque<(Instant, usize)>,
     /// The last report taken: label, total, tenth and count.
     last: Option<Report>,
     /// A terminal line not yet ended.
@@ -49,7 +52,7 @@ impl Progress {
     /// threads: a count older than one already taken is dropped.
     pub fn show(&self, label: &str, done: usize, total: usize) {
         let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(text) = self.render(&mut inner, label, done, total) {
+        if let Some(text) = self.render(&mut inner, label, done, total, Instant::now()) {
             // written under the lock, so that lines come out in the order they were made
             let mut err = std::io::stderr().lock();
             let _ = err.write_all(text.as_bytes());
@@ -57,34 +60,50 @@ impl Progress {
         }
     }
 
-    /// What [`Progress::show`] writes, if anything.
-    fn render(&self, inner: &mut Inner, label: &str, done: usize, total: usize) -> Option<String> {
+    /// What [`Progress::show`] writes, if anything, for a report made at `at`.
+    fn render(
+        &self,
+        inner: &mut Inner,
+        label: &str,
+        done: usize,
+        total: usize,
+        at: Instant,
+    ) -> Option<String> {
         let tenth = (done * 10).checked_div(total).unwrap_or(10);
-        let now = Report {
+        let same_work = |r: &Report| r.label == label && r.total == total;
+        // Threads report their counts in any order: an older one is dropped. After a finished
+        // count a lower one is a new round (the closed loop counts each anew).
+        let last = inner.last.as_ref();
+        if last.is_some_and(|r| same_work(r) && done < r.done && r.done < total) {
+            return None;
+        }
+        let continues = last.is_some_and(|r| same_work(r) && done >= r.done);
+        let repeat = last.is_some_and(|r| {
+            continues
+                && if self.terminal {
+                    !inner.open && r.done == done
+                } else {
+                    r.tenth == tenth
+                }
+        });
+        if !continues {
+            inner.counts.clear();
+        }
+        inner.counts.push_back((at, done));
+        let window = (total / 5).max(1);
+        while inner.counts.len() > 1 && inner.counts[1].1 + window <= done {
+            inner.counts.pop_front();
+        }
+        if repeat {
+            return None;
+        }
+        inner.last = Some(Report {
             label: label.to_string(),
             total,
             tenth,
             done,
-        };
-        let same_work = |r: &Report| r.label == label && r.total == total;
-        match &inner.last {
-            // Threads report their counts in any order: an older one is dropped. After a
-            // finished count a lower one is a new round (the closed loop counts each anew).
-            Some(r) if same_work(r) && done < r.done && r.done < total => return None,
-            Some(r) if same_work(r) && done >= r.done => {
-                let repeat = if self.terminal {
-                    !inner.open && r.done == done
-                } else {
-                    r.tenth == tenth
-                };
-                if repeat {
-                    return None;
-                }
-            }
-            _ => inner.first = Some((Instant::now(), done)),
-        }
-        inner.last = Some(now);
-        let (t0, base) = inner.first.expect("set above");
+        });
+        let (t0, base) = inner.counts[0];
         let width = 30;
         let filled = (done * width)
             .checked_div(total)
@@ -93,7 +112,7 @@ impl Progress {
         // Nothing to measure a rate on until a second count (the first report may come
         // after the first item is done).
         let left = if done > base && total >= done {
-            let eta = t0.elapsed().as_secs_f64() / (done - base) as f64 * (total - done) as f64;
+            let eta = (at - t0).as_secs_f64() / (done - base) as f64 * (total - done) as f64;
             format!("~{eta:.0} s left")
         } else {
             "time left not known yet".to_string()
@@ -132,11 +151,12 @@ impl Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Duration;
 
     impl Progress {
         fn render_now(&self, label: &str, done: usize, total: usize) -> Option<String> {
             let mut inner = self.inner.lock().unwrap();
-            self.render(&mut inner, label, done, total)
+            self.render(&mut inner, label, done, total, Instant::now())
         }
 
         /// What counting 1..=total writes.
@@ -179,6 +199,28 @@ mod tests {
         );
         assert!(p.render_now("done", 4, 4).unwrap().ends_with('\n'));
         assert!(p.render_now("done", 4, 4).is_none());
+    }
+
+    #[test]
+    fn the_time_left_follows_the_recent_pace() {
+        // 10 items at 1 s each, then 10 at 3 s each, of 30; a fifth of the work is 6 items
+        let p = Progress::to(true);
+        let t0 = Instant::now();
+        let mut at = t0;
+        let mut last = None;
+        for d in 1..=20 {
+            at += Duration::from_secs(if d <= 10 { 1 } else { 3 });
+            let mut inner = p.inner.lock().unwrap();
+            if let Some(l) = p.render(&mut inner, "samples", d, 30, at) {
+                last = Some(l);
+            }
+        }
+        // from the rate since count 14: 3 s per item, 10 left (the whole run's rate: 20 s)
+        let last = last.unwrap();
+        assert!(
+            last.contains(" 20/30 ") && last.contains("~30 s left"),
+            "{last}"
+        );
     }
 
     #[test]
