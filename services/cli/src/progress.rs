@@ -21,17 +21,15 @@ struct Inner {
     /// work that slows down as it goes (the random study's harder classes come last) is not
     /// promised at its early pace.
     counts: VecDeque<(Instant, usize)>,
-    /// The last report taken: label, total, tenth and count.
+    /// The last report taken.
     last: Option<Report>,
     /// A terminal line not yet ended.
     open: bool,
 }
 
-#[derive(PartialEq)]
 struct Report {
     label: String,
     total: usize,
-    tenth: usize,
     done: usize,
 }
 
@@ -69,7 +67,7 @@ impl Progress {
         total: usize,
         at: Instant,
     ) -> Option<String> {
-        let tenth = (done * 10).checked_div(total).unwrap_or(10);
+        let tenth = |done: usize| (done * 10).checked_div(total).unwrap_or(10);
         let same_work = |r: &Report| r.label == label && r.total == total;
         // Threads report their counts in any order: an older one is dropped. After a finished
         // count a lower one is a new round (the closed loop counts each anew).
@@ -83,7 +81,7 @@ impl Progress {
                 && if self.terminal {
                     !inner.open && r.done == done
                 } else {
-                    r.tenth == tenth
+                    tenth(r.done) == tenth(done)
                 }
         });
         if !continues {
@@ -100,7 +98,6 @@ impl Progress {
         inner.last = Some(Report {
             label: label.to_string(),
             total,
-            tenth,
             done,
         });
         let (t0, base) = inner.counts[0];

@@ -166,7 +166,7 @@ impl LegOptions {
         let mut sqp = solve(leg, mesh, guess, s);
         tracing::debug!(
             "SQP after the interior point on {} intervals: {:?} in {:.0} ms",
-            mesh.points.len(),
+            mesh.intervals(),
             sqp.status,
             t0.elapsed().as_secs_f64() * 1e3
         );
